@@ -1,0 +1,1 @@
+"""h-PAM energy model, equilibrium solver and force tables."""

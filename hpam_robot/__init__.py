@@ -1,0 +1,1 @@
+"""MuJoCo robots driven by h-PAM force tables."""
