@@ -56,7 +56,13 @@ def constants(design: MuscleDesign) -> _Constants:
     L0 = np.hypot(np.diff(r0), dz0)
     area_t = math.pi * (r0[:-1] + r0[1:]) * L0 * design.t_mm
     c_bend = design.n_fibers * design.bending_stiffness_nmm2 / (2.0 * design.link_mm)
-    for a in (r0, L0, area_t):
+    # merge Ogden terms with equal exponents (Table 1 has two at 3.275): fewer powers per call
+    merged: dict[float, float] = {}
+    for m_, a_ in zip(design.ogden.mu_mpa, design.ogden.alpha):
+        merged[a_] = merged.get(a_, 0.0) + m_
+    alpha = np.array(list(merged))
+    mu = np.array([merged[a_] for a_ in merged])
+    for a in (r0, L0, area_t, alpha, mu):
         a.setflags(write=False)
     return _Constants(
         r0=r0,
@@ -65,8 +71,8 @@ def constants(design: MuscleDesign) -> _Constants:
         area_t=area_t,
         c_bend=c_bend,
         phi_end=design.elevation_rad,
-        mu=np.array(design.ogden.mu_mpa),
-        alpha=np.array(design.ogden.alpha),
+        mu=mu,
+        alpha=alpha,
     )
 
 
@@ -106,67 +112,79 @@ def _ogden_w(l1, l2, mu, alpha, order):
     p1 = l1e**alpha
     p2 = l2e**alpha
     p3 = (l1e * l2e) ** (-alpha)
-    w = np.sum(mu / alpha * (p1 + p2 + p3 - 3.0), -1)
+    w = (p1 + p2 + p3 - 3.0) @ (mu / alpha)
     if order == 0:
-        return w, None, None
-    w1 = np.sum(mu * (p1 - p3) / l1e, -1)
-    w2 = np.sum(mu * (p2 - p3) / l2e, -1)
-    g = np.stack([w1, w2], -1)
+        return w, None
+    i1 = 1.0 / l1
+    i2 = 1.0 / l2
+    w1 = ((p1 - p3) @ mu) * i1
+    w2 = ((p2 - p3) @ mu) * i2
     if order == 1:
-        return w, g, None
-    w11 = np.sum(mu * ((alpha - 1) * p1 + (alpha + 1) * p3) / (l1e * l1e), -1)
-    w22 = np.sum(mu * ((alpha - 1) * p2 + (alpha + 1) * p3) / (l2e * l2e), -1)
-    w12 = np.sum(mu * alpha * p3 / (l1e * l2e), -1)
-    H = np.stack([np.stack([w11, w12], -1), np.stack([w12, w22], -1)], -2)
-    return w, g, H
+        return w, (w1, w2)
+    w11 = (p1 @ (mu * (alpha - 1)) + p3 @ (mu * (alpha + 1))) * (i1 * i1)
+    w22 = (p2 @ (mu * (alpha - 1)) + p3 @ (mu * (alpha + 1))) * (i2 * i2)
+    w12 = (p3 @ (mu * alpha)) * (i1 * i2)
+    return w, (w1, w2, w11, w12, w22)
 
 
 def _rubber_link(ra, za, rb, zb, k: _Constants, stretch: str, order):
-    """Rubber energy of each link (eq. 8) in N mm; +inf outside the admissible set."""
+    """Rubber energy of each link (eq. 8) in N mm; +inf outside the admissible set.
+    Derivatives over q = (r_a, z_a, r_b, z_b): grad (..., Lk, 4), Hess (..., Lk, 4, 4)."""
     r0a = k.r0[:-1]
     l1 = ra / r0a
-    dr = rb - ra
     dz = zb - za
     if stretch == "paper":
         l2 = dz / k.dz0
     else:
+        dr = rb - ra
         m = np.sqrt(dr * dr + dz * dz)
         l2 = m / k.L0
     ok = (l1 > 0) & (l2 > 0)
-    l1s = np.where(ok, l1, 1.0)
-    l2s = np.where(ok, l2, 1.0)
-    w, gw, Hw = _ogden_w(l1s, l2s, k.mu, k.alpha, order)
-    e = np.where(ok, k.area_t * w, np.inf)
+    allok = bool(np.all(ok))
+    if not allok:
+        l1 = np.where(ok, l1, 1.0)
+        l2 = np.where(ok, l2, 1.0)
+    w, dw = _ogden_w(l1, l2, k.mu, k.alpha, order)
+    e = k.area_t * w
+    if not allok:
+        e = np.where(ok, e, np.inf)
     if order == 0:
         return e, None, None
-    # d l1 / dq and d l2 / dq over q = (ra, za, rb, zb)
-    zeros = np.zeros_like(ra)
-    J1 = np.stack([1.0 / r0a + zeros, zeros, zeros, zeros], -1)
+    # dl2/dq
+    J2 = np.empty(ra.shape + (4,))
     if stretch == "paper":
-        J2 = np.stack([zeros, -1.0 / k.dz0 + zeros, zeros, 1.0 / k.dz0 + zeros], -1)
-        H2 = None
+        J2[..., 0] = 0.0
+        J2[..., 2] = 0.0
+        J2[..., 1] = -1.0 / k.dz0
+        J2[..., 3] = 1.0 / k.dz0
     else:
         ms = np.where(m > 0, m, 1.0)
         er, ez = dr / ms, dz / ms
-        J2 = np.stack([-er, -ez, er, ez], -1) / k.L0[..., None]
-    J = np.stack([J1, J2], -2)  # (..., 2, 4)
-    g = k.area_t[..., None] * np.einsum("...a,...aq->...q", gw, J)
-    g = np.where(ok[..., None], g, 0.0)
+        J2[..., 2] = er / k.L0
+        J2[..., 3] = ez / k.L0
+        J2[..., 0] = -J2[..., 2]
+        J2[..., 1] = -J2[..., 3]
+    w1, w2 = dw[0], dw[1]
+    a = k.area_t if allok else np.where(ok, k.area_t, 0.0)
+    g = (a * w2)[..., None] * J2
+    g[..., 0] += a * w1 / r0a
     if order == 1:
         return e, g, None
-    H = np.einsum("...ap,...ab,...bq->...pq", J, Hw, J)
+    w11, w12, w22 = dw[2], dw[3], dw[4]
+    H = (a * w22)[..., None, None] * (J2[..., :, None] * J2[..., None, :])
+    c12 = (a * w12 / r0a)[..., None] * J2
+    H[..., 0, :] += c12
+    H[..., :, 0] += c12
+    H[..., 0, 0] += a * w11 / (r0a * r0a)
     if stretch != "paper":
-        # Hessian of m = |(dr, dz)|: (I - e e^T)/m on the difference, times w2 / L0
-        P2 = np.stack([np.stack([1 - er * er, -er * ez], -1), np.stack([-er * ez, 1 - ez * ez], -1)], -2)
-        P2 = P2 / ms[..., None, None]
-        blk = np.zeros(ra.shape + (4, 4))
-        blk[..., :2, :2] = P2
-        blk[..., 2:, 2:] = P2
-        blk[..., :2, 2:] = -P2
-        blk[..., 2:, :2] = -P2
-        H = H + (gw[..., 1] / k.L0)[..., None, None] * blk
-    H = k.area_t[..., None, None] * H
-    H = np.where(ok[..., None, None], H, 0.0)
+        # w2 * Hess(l2): (I - e e^T) / (m L0) on the (dr, dz) difference
+        c = a * w2 / (ms * k.L0)
+        hrr, hrz, hzz = c * (1 - er * er), -c * er * ez, c * (1 - ez * ez)
+        for (i, j, v) in ((0, 0, hrr), (0, 1, hrz), (1, 0, hrz), (1, 1, hzz)):
+            H[..., i, j] += v
+            H[..., i + 2, j + 2] += v
+            H[..., i, j + 2] -= v
+            H[..., i + 2, j] -= v
     return e, g, H
 
 
@@ -184,71 +202,48 @@ def elevations(P: np.ndarray) -> np.ndarray:
 
 
 def _bending(P, k: _Constants, order):
-    d = np.diff(P, axis=-2)  # (..., Lk, 3)
+    """Total bending energy; gradient over link vectors (..., Lk, 3); Hessian as link-space
+    diagonal blocks (..., Lk, 3, 3) and super-diagonal blocks (..., Lk-1, 3, 3)."""
+    d = np.diff(P, axis=-2)
     rho = np.hypot(d[..., 0], d[..., 1])
-    s2 = rho * rho + d[..., 2] ** 2
-    rho_s = np.maximum(rho, _RHO_FLOOR * np.sqrt(s2) + 1e-300)
-    phi = np.arctan2(d[..., 2], rho)
-    ext = np.concatenate(
-        [np.full(phi.shape[:-1] + (1,), k.phi_end), phi, np.full(phi.shape[:-1] + (1,), k.phi_end)],
-        -1,
-    )
-    dphi = np.diff(ext, axis=-1)
+    dz = d[..., 2]
+    phi = np.arctan2(dz, rho)
+    ext = np.empty(phi.shape[:-1] + (phi.shape[-1] + 2,))
+    ext[..., 0] = k.phi_end
+    ext[..., -1] = k.phi_end
+    ext[..., 1:-1] = phi
+    dphi = ext[..., 1:] - ext[..., :-1]
     e = k.c_bend * np.sum(dphi * dphi, -1)
     if order == 0:
         return e, None, None
+    s2 = rho * rho + dz * dz
+    rho_s = np.maximum(rho, _RHO_FLOOR * np.sqrt(s2) + 1e-300)
     gphi = 2.0 * k.c_bend * (dphi[..., :-1] - dphi[..., 1:])  # dE/dphi_k
     ux, uy = d[..., 0] / rho_s, d[..., 1] / rho_s
-    dz = d[..., 2]
     phi_r = -dz / s2
     phi_z = rho / s2
-    dphi_dd = np.stack([phi_r * ux, phi_r * uy, phi_z], -1)  # (..., Lk, 3)
-    gd = gphi[..., None] * dphi_dd
-    g = _links_to_joints_vec(gd)
+    grad_phi = np.empty(d.shape)
+    grad_phi[..., 0] = phi_r * ux
+    grad_phi[..., 1] = phi_r * uy
+    grad_phi[..., 2] = phi_z
+    gd = gphi[..., None] * grad_phi
     if order == 1:
-        return e, g, None
-    n = d.shape[-2]
-    # d2 phi / dd2
+        return e, gd, None
     s4 = s2 * s2
-    f_rr = 2 * rho * dz / s4
-    f_zz = -f_rr
+    f_rr = 2.0 * rho * dz / s4
     f_rz = (dz * dz - rho * rho) / s4
-    u = np.stack([ux, uy], -1)
-    Hphi = np.zeros(d.shape[:-1] + (3, 3))
-    uu = u[..., :, None] * u[..., None, :]
-    eye2 = np.eye(2)
-    Hphi[..., :2, :2] = f_rr[..., None, None] * uu + (phi_r / rho_s)[..., None, None] * (eye2 - uu)
-    Hphi[..., :2, 2] = f_rz[..., None] * u
-    Hphi[..., 2, :2] = f_rz[..., None] * u
-    Hphi[..., 2, 2] = f_zz
-    # link-space Hessian (..., Lk, 3, Lk, 3): 2c tridiag(-1, 2, -1) in phi, plus gphi * Hphi
-    Hd = np.zeros(d.shape[:-2] + (n, n, 3, 3))
-    i = np.arange(n)
-    outer = dphi_dd[..., :, :, None] * dphi_dd[..., :, None, :]
-    Hd[..., i, i, :, :] = 4.0 * k.c_bend * outer + gphi[..., None, None] * Hphi
-    cross = -2.0 * k.c_bend * dphi_dd[..., :-1, :, None] * dphi_dd[..., 1:, None, :]
-    Hd[..., i[:-1], i[1:], :, :] = cross
-    Hd[..., i[1:], i[:-1], :, :] = np.swapaxes(cross, -1, -2)
-    Hd = np.moveaxis(Hd, -2, -3)  # (..., Lk, 3, Lk, 3)
-    return e, g, _links_to_joints_mat(Hd)
-
-
-def _links_to_joints_vec(gd):
-    """Gradient over link vectors (..., Lk, 3) -> over joints (..., Lk+1, 3), d_k = P_{k+1} - P_k."""
-    pad = [(0, 0)] * (gd.ndim - 2) + [(1, 1), (0, 0)]
-    gp = np.pad(gd, pad)
-    return gp[..., :-1, :] - gp[..., 1:, :]
-
-
-def _links_to_joints_mat(Hd):
-    """Hessian over link vectors (..., Lk, 3, Lk, 3) -> over joints (..., N, 3, N, 3)."""
-    nd = Hd.ndim
-    pad = [(0, 0)] * (nd - 4) + [(1, 1), (0, 0), (0, 0), (0, 0)]
-    T = np.pad(Hd, pad)
-    T = T[..., :-1, :, :, :] - T[..., 1:, :, :, :]
-    pad = [(0, 0)] * (nd - 4) + [(0, 0), (0, 0), (1, 1), (0, 0)]
-    T = np.pad(T, pad)
-    return T[..., :-1, :] - T[..., 1:, :]
+    t = phi_r / rho_s
+    Hphi = np.empty(d.shape[:-1] + (3, 3))
+    Hphi[..., 0, 0] = f_rr * ux * ux + t * (1.0 - ux * ux)
+    Hphi[..., 1, 1] = f_rr * uy * uy + t * (1.0 - uy * uy)
+    Hphi[..., 0, 1] = Hphi[..., 1, 0] = (f_rr - t) * ux * uy
+    Hphi[..., 0, 2] = Hphi[..., 2, 0] = f_rz * ux
+    Hphi[..., 1, 2] = Hphi[..., 2, 1] = f_rz * uy
+    Hphi[..., 2, 2] = -f_rr
+    outer = grad_phi[..., :, None] * grad_phi[..., None, :]
+    diag = 4.0 * k.c_bend * outer + gphi[..., None, None] * Hphi
+    sup = -2.0 * k.c_bend * grad_phi[..., :-1, :, None] * grad_phi[..., 1:, None, :]
+    return e, gd, (diag, sup)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -256,38 +251,88 @@ def _links_to_joints_mat(Hd):
 # ---------------------------------------------------------------------------------------------
 
 
-def _meridian_to_cartesian(P, g_link, H_link, r):
-    """Assemble per-link (r, z) derivatives into Cartesian joint derivatives."""
-    N = P.shape[-2]
-    batch = P.shape[:-2]
-    # per-joint gradient in (r, z)
-    gm = np.zeros(batch + (N, 2))
-    gm[..., :-1, :] += g_link[..., 0:2]
-    gm[..., 1:, :] += g_link[..., 2:4]
+_QMAP = np.array([0, 0, 1, 2, 2, 3])  # Cartesian column (x_a, y_a, z_a, x_b, y_b, z_b) -> q index
+
+
+@functools.lru_cache(maxsize=64)
+def _scatter_index(N: int):
+    """Flat indices into a (3N, 3N) matrix of per-link 6x6 blocks (link k at joints k, k+1) and
+    of link-pair blocks (links k, k+1 at joints k..k+2, stored as 6x6 at rows 3k, cols 3k+3)."""
+    n3 = 3 * N
+    off = np.arange(6)
+    k = np.arange(N - 1)
+    rows = 3 * k[:, None, None] + off[None, :, None]
+    cols = 3 * k[:, None, None] + off[None, None, :]
+    link = (rows * n3 + cols).ravel()
+    j = np.arange(N - 2)
+    rows = 3 * j[:, None, None] + off[None, :, None]
+    cols = 3 * (j + 1)[:, None, None] + off[None, None, :]
+    pair = (rows * n3 + cols).ravel()
+    pair_t = (cols * n3 + rows).ravel()
+    glink = (3 * k[:, None] + off[None, :]).ravel()
+    return link, pair, pair_t, glink
+
+
+def _link_blocks_cartesian(P, r, gq, Hq):
+    """Per-link meridian derivatives over q = (r_a, z_a, r_b, z_b) -> Cartesian per link:
+    gradient (..., Lk, 6) and Hessian (..., Lk, 6, 6) over (x_a, y_a, z_a, x_b, y_b, z_b)."""
     rs = np.maximum(r, 1e-300)
     nx, ny = P[..., 0] / rs, P[..., 1] / rs
-    g = np.stack([gm[..., 0] * nx, gm[..., 0] * ny, gm[..., 1]], -1)
-    if H_link is None:
+    wv = np.ones(gq.shape[:-1] + (6,))
+    wv[..., 0] = nx[..., :-1]
+    wv[..., 1] = ny[..., :-1]
+    wv[..., 3] = nx[..., 1:]
+    wv[..., 4] = ny[..., 1:]
+    g6 = gq[..., _QMAP] * wv
+    if Hq is None:
+        return g6, None
+    H6 = Hq[..., _QMAP[:, None], _QMAP[None, :]] * (wv[..., :, None] * wv[..., None, :])
+    # + g_r d2r/dxy2 = g_r (I - n n^T) / r, for joint a (cols 0:2) and joint b (cols 3:5)
+    for off, qi, sl in ((0, 0, slice(None, -1)), (3, 2, slice(1, None))):
+        cr = gq[..., qi] / rs[..., sl]
+        ax, ay = nx[..., sl], ny[..., sl]
+        H6[..., off, off] += cr * (1.0 - ax * ax)
+        H6[..., off + 1, off + 1] += cr * (1.0 - ay * ay)
+        H6[..., off, off + 1] -= cr * ax * ay
+        H6[..., off + 1, off] -= cr * ax * ay
+    return g6, H6
+
+
+def _assemble(N, batch, g6, H6, bend_g, bend_H):
+    """Scatter per-link blocks into a joint gradient (..., N, 3) and Hessian (..., 3N, 3N)."""
+    link, pair, pair_t, glink = _scatter_index(N)
+    nb = int(np.prod(batch, dtype=int))
+    if bend_g is not None:
+        g6 = g6.copy()
+        g6[..., :3] -= bend_g
+        g6[..., 3:] += bend_g
+    gsz = 3 * N
+    gidx = (glink[None, :] + gsz * np.arange(nb)[:, None]).ravel()
+    g = np.bincount(gidx, g6.ravel(), minlength=nb * gsz).reshape(batch + (N, 3))
+    if H6 is None:
         return g, None
-    Hm = np.zeros(batch + (N, N, 2, 2))
-    i = np.arange(N - 1)
-    Hm[..., i, i, :, :] += H_link[..., :2, :2]
-    Hm[..., i + 1, i + 1, :, :] += H_link[..., 2:, 2:]
-    Hm[..., i, i + 1, :, :] += H_link[..., :2, 2:]
-    Hm[..., i + 1, i, :, :] += H_link[..., 2:, :2]
-    Jm = np.zeros(batch + (N, 2, 3))
-    Jm[..., 0, 0] = nx
-    Jm[..., 0, 1] = ny
-    Jm[..., 1, 2] = 1.0
-    H = np.einsum("...iba,...ijbc,...jcd->...iajd", Jm, Hm, Jm)
-    # + g_r * d2r/dxy2 = g_r (I - n n^T) / r
-    j = np.arange(N)
-    cr = gm[..., 0] / rs
-    H[..., j, 0, j, 0] += cr * (1 - nx * nx)
-    H[..., j, 1, j, 1] += cr * (1 - ny * ny)
-    H[..., j, 0, j, 1] += -cr * nx * ny
-    H[..., j, 1, j, 0] += -cr * nx * ny
-    return g, H
+    hsz = gsz * gsz
+    base = hsz * np.arange(nb)[:, None]
+    idx = [(link[None, :] + base).ravel()]
+    if bend_H is not None:
+        D, S = bend_H
+        H6 = H6.copy()
+        H6[..., :3, :3] += D
+        H6[..., 3:, 3:] += D
+        H6[..., :3, 3:] -= D
+        H6[..., 3:, :3] -= D
+        # link k and link k+1: d_k = P_{k+1} - P_k, so signs (-, +) over each link's joints
+        M = np.empty(S.shape[:-2] + (6, 6))
+        M[..., :3, :3] = S
+        M[..., 3:, 3:] = S
+        M[..., :3, 3:] = -S
+        M[..., 3:, :3] = -S
+        vals = [H6.ravel(), M.ravel(), M.ravel()]
+        idx += [(pair[None, :] + base).ravel(), (pair_t[None, :] + base).ravel()]
+    else:
+        vals = [H6.ravel()]
+    H = np.bincount(np.concatenate(idx), np.concatenate(vals), minlength=nb * hsz)
+    return g, H.reshape(batch + (gsz, gsz))
 
 
 def objective(
@@ -302,35 +347,35 @@ def objective(
     P = np.asarray(P, dtype=float)
     k = constants(design)
     p = np.asarray(p_mpa, dtype=float)
+    N = P.shape[-2]
+    batch = P.shape[:-2]
     r = np.hypot(P[..., 0], P[..., 1])
     z = P[..., 2]
     ra, rb, za, zb = r[..., :-1], r[..., 1:], z[..., :-1], z[..., 1:]
     v, gv, Hv = _volume_link(ra, za, rb, zb, order)
     f = p * np.sum(v, -1)
-    g_link = None if order == 0 else p[..., None, None] * gv
-    H_link = None if order < 2 else p[..., None, None, None] * Hv
+    if order >= 1:
+        gq = p[..., None, None] * gv
+        Hq = p[..., None, None, None] * Hv if order >= 2 else None
     if design.has_rubber:
         er, ger, Her = _rubber_link(ra, za, rb, zb, k, design.stretch, order)
-        with np.errstate(invalid="ignore"):
-            f = f - np.sum(er, -1)
+        f = f - np.sum(er, -1)
         if order >= 1:
-            g_link = g_link - ger
+            gq = gq - ger
         if order >= 2:
-            H_link = H_link - Her
-    if order == 0:
-        g = H = None
-    else:
-        g, H = _meridian_to_cartesian(P, g_link, H_link, r)
+            Hq = Hq - Her
+    bg = bH = None
     if design.has_bending:
-        eb, gb, Hb = _bending(P, k, order)
+        eb, bg, bH = _bending(P, k, order)
         f = f - eb
-        if order >= 1:
-            g = g - gb
-        if order >= 2:
-            H = H - Hb
-    if H is not None:
-        N = P.shape[-2]
-        H = H.reshape(P.shape[:-2] + (3 * N, 3 * N))
+        if bg is not None:
+            bg = -bg
+        if bH is not None:
+            bH = (-bH[0], -bH[1])
+    if order == 0:
+        return f, None, None
+    g6, H6 = _link_blocks_cartesian(P, r, gq, Hq)
+    g, H = _assemble(N, batch, g6, H6, bg, bH)
     return f, g, H
 
 

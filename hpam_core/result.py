@@ -55,7 +55,8 @@ class SolveResult:
     nfev: int
     constraint_residual: float  # max |link length - L| / L
     stationarity: float  # max |grad of Lagrangian| / max |grad f|
-    tangent_max_eig: float
+    tangent_max_eig: float | None  # None when not computed (options eig=False)
+    second_order: bool  # second-order sufficient conditions for a strict maximum hold
     max_contraction: bool
     method: str
     multipliers: np.ndarray = field(repr=False)
