@@ -14,6 +14,7 @@ STATUS_MESSAGES = {
     4: "non-finite values met during the solve",
     5: "baseline optimizer reported failure",
     6: "converged, but the result violates the azimuth bounds (16) of the paper",
+    7: "baseline optimizer stopped, but first-order conditions do not hold to the tolerance",
 }
 
 

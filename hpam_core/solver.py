@@ -130,6 +130,12 @@ class _Problem:
         # constant Hessian pattern of the link constraints: c_k = (|d_k|^2 - L^2) / (2L)
         k = np.arange(N - 1)
         self._k = k
+        n3 = 3 * N
+        j = np.arange(n3)
+        self._diag_idx = j * n3 + j
+        o = np.arange(3 * (N - 1))
+        self._off_idx = o * n3 + o + 3
+        self._off_idx_t = (o + 3) * n3 + o
 
     def joints(self, x: np.ndarray) -> np.ndarray:
         N = self.N
@@ -164,20 +170,16 @@ class _Problem:
         return c, J.reshape(N - 1, 3 * N)
 
     def lagrangian_hessian(self, H: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """H + sum_k lam_k Hess(c_k) on the full 3N coordinates."""
-        N = self.N
-        W = H.reshape(N, 3, N, 3).copy()
-        k = self._k
+        """(H + sum_k lam_k Hess(c_k)) restricted to the free variables. H: (3N, 3N), consumed."""
         s = lam / self.L
-        diag = np.zeros(N)
-        diag[:-1] += s
-        diag[1:] += s
-        j = np.arange(N)
-        for a in range(3):
-            W[j, a, j, a] += diag
-            W[k, a, k + 1, a] -= s
-            W[k + 1, a, k, a] -= s
-        return W.reshape(3 * N, 3 * N)
+        Hf = H.reshape(-1)
+        Hf[self._diag_idx] += np.repeat(np.concatenate([s, [0.0]]) + np.concatenate([[0.0], s]), 3)
+        s3 = np.repeat(s, 3)
+        Hf[self._off_idx] -= s3
+        Hf[self._off_idx_t] -= s3
+        if self.free_h:
+            return H[np.ix_(self.cols, self.cols)]
+        return H[3 : 3 * (self.N - 1), 3 : 3 * (self.N - 1)]
 
     def force(self, G_full: np.ndarray, lam: np.ndarray, P: np.ndarray) -> float:
         """F = -df*/dh = d(g + lam.c)/dz_N with g = -f (envelope theorem)."""
@@ -239,7 +241,7 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
         gscale = max(np.max(np.abs(Gx)), 1e-300)
         stat = np.max(np.abs(resid)) / gscale
         cres = np.max(np.abs(c)) / prob.L
-        W = prob.lagrangian_hessian(-Hp, lam)[np.ix_(cols, cols)]
+        W = prob.lagrangian_hessian(-Hp, lam)
         wscale = max(np.max(np.abs(np.diag(W))), 1e-300)
         Lc, rho = _certify(W, J, wscale)
         info = dict(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=W, J=J, certified=Lc is not None)
@@ -443,7 +445,7 @@ def _diagnose(prob: _Problem, P: np.ndarray) -> dict:
     J = Jf[:, cols]
     lam = -np.linalg.lstsq(J.T, G[cols], rcond=None)[0]
     resid = G[cols] + J.T @ lam
-    W = prob.lagrangian_hessian(-Hp, lam)[np.ix_(cols, cols)]
+    W = prob.lagrangian_hessian(-Hp, lam)
     Lc, _ = _certify(W, J, max(np.max(np.abs(np.diag(W))), 1e-300))
     return dict(
         P=P,
@@ -479,7 +481,7 @@ def _build_result(prob, info, status, nit, method, opts) -> SolveResult:
     tmax = _tangent_max_eig(info["W"], info["J"]) if opts.get("eig", True) else None
     second_ok = info["certified"] or (tmax is not None and tmax <= opts["curv_tol"])
     if status in (0, 5) and not ok_first:
-        status = 1 if status == 0 else 5
+        status = 1 if method == "newton" else 7
     if status in (0, 5) and ok_first and not second_ok:
         status = 3
     if status == 5 and ok_first and second_ok:
@@ -554,6 +556,11 @@ def solve(
         if k not in DEFAULT_OPTIONS and k != "ftol":
             warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=2)
         opts[k] = v
+    if method == "slsqp":
+        # SLSQP stops on its own ftol; judge its stationarity at a tolerance it can reach
+        opts.setdefault("tol", 1e-6)
+        opts["tol"] = (options or {}).get("tol", 1e-6)
+        opts["ctol"] = (options or {}).get("ctol", 1e-8)
     prob = _Problem(design, p, h)
     if x0 is None:
         P0 = initial_shape(design, h if h is not None else _guess_h_min(design))

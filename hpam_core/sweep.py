@@ -1,0 +1,127 @@
+"""Contraction sweeps: the paper's recipe of solving at decreasing height with warm starts.
+
+The maximum contraction is solved first (height free), so the grid can be laid in eps up to
+eps_max. Then the heights are solved from near h_max (small eps) downward, each starting from a
+linear extrapolation of the two previous shapes (a secant predictor: the start is within
+O(step^2) of the answer, so Newton needs two or three iterations).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .design import MuscleDesign
+from .result import ConvergenceError, SolveResult
+from .solver import solve
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """Equilibria of one design at one pressure along a contraction grid.
+
+    Arrays have shape (n,) for n grid points, ordered by increasing eps (decreasing height);
+    ``joints`` is (n, N, 3) when kept. Units: mm, N, mm^3, kPa.
+    """
+
+    design: MuscleDesign
+    p_kpa: float
+    eps: np.ndarray
+    h_mm: np.ndarray
+    force_n: np.ndarray
+    r_max_mm: np.ndarray
+    volume_mm3: np.ndarray
+    nit: np.ndarray
+    eps_max: float
+    max_result: SolveResult = field(repr=False)
+    joints: np.ndarray | None = field(default=None, repr=False)
+    seconds: float = 0.0
+
+    @property
+    def total_iterations(self) -> int:
+        return int(self.nit.sum()) + self.max_result.nit
+
+
+def default_fractions(n: int) -> np.ndarray:
+    """n fractions of eps_max in (0, 1], evenly spaced, ending at 1."""
+    return np.arange(1, n + 1) / n
+
+
+def sweep(
+    design: MuscleDesign,
+    p_kpa: float,
+    n: int = 64,
+    *,
+    fractions: np.ndarray | None = None,
+    keep_joints: bool = False,
+    method: str = "newton",
+    options: dict | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Solve ``design`` at ``p_kpa`` on a contraction grid eps = fractions * eps_max.
+
+    ``fractions``: increasing values in (0, 1] (default: n evenly spaced); a fraction of 1 is the
+    maximum contraction itself (F = 0). Raises :class:`ConvergenceError` with the failing
+    result if any point does not converge (a sweep never returns an unconverged point).
+    ``progress(i, n)`` is called after each point.
+    """
+    t0 = time.perf_counter()
+    opts = {"eig": False, **(options or {})}
+    fr = default_fractions(n) if fractions is None else np.asarray(fractions, dtype=float)
+    if fr.ndim != 1 or fr.size == 0 or not np.all(np.isfinite(fr)):
+        raise ValueError(f"fractions must be a non-empty 1-D finite array, got shape {fr.shape}")
+    if fr[0] <= 0.0 or fr[-1] > 1.0 or np.any(np.diff(fr) <= 0.0):
+        raise ValueError("fractions must be strictly increasing in (0, 1]")
+    rmax = solve(design, p_kpa, method=method, options=opts)
+    if not rmax.success:
+        raise ConvergenceError(f"maximum-contraction solve failed: {rmax.message}", rmax)
+    eps_max = rmax.eps
+    eps = fr * eps_max
+    m = eps.size
+    out = {k: np.empty(m) for k in ("h", "F", "rmax", "V")}
+    nit = np.zeros(m, dtype=int)
+    joints = np.empty((m, design.n_joints, 3)) if keep_joints else None
+    prev: list[tuple[float, np.ndarray]] = []
+    for i, e in enumerate(eps):
+        h = design.h_max_mm * (1.0 - e)
+        if fr[i] == 1.0:
+            res = rmax
+        else:
+            x0 = None
+            if len(prev) == 2:
+                (h1, P1), (h2, P2) = prev
+                x0 = P2 + (P2 - P1) * ((h - h2) / (h2 - h1))
+            elif len(prev) == 1:
+                x0 = prev[0][1]
+            res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
+            if not res.success and x0 is not None:
+                res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
+            if not res.success:
+                raise ConvergenceError(
+                    f"sweep point eps={e:.6f} (h={h:.4f} mm) failed: {res.message}", res
+                )
+            prev = (prev + [(h, res.joints)])[-2:]
+        out["h"][i], out["F"][i] = res.h_mm, res.force_n
+        out["rmax"][i], out["V"][i] = res.r_max_mm, res.volume_mm3
+        nit[i] = 0 if res is rmax else res.nit
+        if joints is not None:
+            joints[i] = res.joints
+        if progress is not None:
+            progress(i + 1, m)
+    return SweepResult(
+        design=design,
+        p_kpa=float(p_kpa),
+        eps=eps,
+        h_mm=out["h"],
+        force_n=out["F"],
+        r_max_mm=out["rmax"],
+        volume_mm3=out["V"],
+        nit=nit,
+        eps_max=eps_max,
+        max_result=rmax,
+        joints=joints,
+        seconds=time.perf_counter() - t0,
+    )
