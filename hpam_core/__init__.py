@@ -1,1 +1,28 @@
-"""h-PAM energy model, equilibrium solver and force tables."""
+"""h-PAM energy model, equilibrium solver and force tables.
+
+Units: mm, N, MPa inside the model; pressures at the API surface in kPa (``p_kpa``).
+"""
+
+from .design import PRESETS, MuscleDesign, OgdenMaterial, paper_design, preset
+from .result import ConvergenceError, SolveResult
+from .solver import METHODS, solve, solve_or_raise
+from .sweep import SweepResult, sweep, sweep_pressures
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "PRESETS",
+    "METHODS",
+    "ConvergenceError",
+    "MuscleDesign",
+    "OgdenMaterial",
+    "SolveResult",
+    "SweepResult",
+    "paper_design",
+    "preset",
+    "solve",
+    "solve_or_raise",
+    "sweep",
+    "sweep_pressures",
+    "__version__",
+]

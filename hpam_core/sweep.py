@@ -125,3 +125,23 @@ def sweep(
         joints=joints,
         seconds=time.perf_counter() - t0,
     )
+
+
+def sweep_pressures(
+    design: MuscleDesign,
+    p_kpa: np.ndarray,
+    fractions: np.ndarray,
+    *,
+    keep_joints: bool = False,
+    options: dict | None = None,
+) -> list[SweepResult]:
+    """Sweeps of one design at several pressures (kPa) on the same fractions of eps_max(p).
+
+    The unit of work a table build distributes over processes. Returns one SweepResult per
+    pressure, in order; raises :class:`ConvergenceError` if any point fails.
+    """
+    p = np.atleast_1d(np.asarray(p_kpa, dtype=float))
+    return [
+        sweep(design, float(pk), fractions=fractions, keep_joints=keep_joints, options=options)
+        for pk in p
+    ]

@@ -1,0 +1,41 @@
+"""Sub-commands of the ``hpam`` CLI, one per module."""
+
+from __future__ import annotations
+
+import argparse
+
+from ..design import PRESETS, MuscleDesign, preset
+
+
+def add_design_arguments(p: argparse.ArgumentParser) -> None:
+    """--preset plus per-field overrides, shared by every command that takes a design."""
+    p.add_argument("--preset", default="table1-a60", help=f"one of {sorted(PRESETS)}")
+    p.add_argument("--r-mm", type=float, help="end radius r (mm)")
+    p.add_argument("--h-max-mm", type=float, help="relaxed height h_max (mm)")
+    p.add_argument("--alpha-deg", type=float, help="fiber offset angle alpha (deg)")
+    p.add_argument("--t-mm", type=float, help="rubber thickness t (mm)")
+    p.add_argument("--n-joints", type=int, help="joints per fiber N")
+    p.add_argument("--no-bending", action="store_true", help="switch fiber bending off")
+    p.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure")
+
+
+def design_from_args(args: argparse.Namespace) -> MuscleDesign:
+    d = preset(args.preset)
+    changes = {
+        k: getattr(args, k)
+        for k in ("r_mm", "h_max_mm", "alpha_deg", "t_mm", "n_joints", "stretch")
+        if getattr(args, k, None) is not None
+    }
+    if getattr(args, "no_bending", False):
+        changes["fiber_bending"] = False
+    return d.with_(**changes) if changes else d
+
+
+def format_table(headers: list[str], rows: list[list], fmt: str = "{:>12}") -> str:
+    """A plain fixed-width text table."""
+    w = max(12, *(len(h) + 2 for h in headers))
+    f = "{:>" + str(w) + "}"
+    lines = ["".join(f.format(h) for h in headers), "".join(f.format("-" * (w - 2)) for _ in headers)]
+    for r in rows:
+        lines.append("".join(f.format(x if isinstance(x, str) else f"{x:.6g}") for x in r))
+    return "\n".join(lines)

@@ -1,0 +1,49 @@
+"""``hpam solve``: maximum contraction and the force at a few contractions for one design."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from ..solver import METHODS
+from ..sweep import sweep
+from . import add_design_arguments, design_from_args, format_table
+
+FRACTIONS = (0.01, 0.05, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("solve", help="solve one muscle: eps_max, r_max, expansion, force")
+    add_design_arguments(p)
+    p.add_argument("--p-kpa", type=float, default=50.0, help="gauge pressure (kPa)")
+    p.add_argument("--method", choices=METHODS, default="newton")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    d = design_from_args(args)
+    s = sweep(d, args.p_kpa, fractions=np.array(FRACTIONS), method=args.method)
+    m = s.max_result
+    print(
+        f"design: r={d.r_mm:g} mm, h_max={d.h_max_mm:g} mm, alpha={d.alpha_deg:g} deg, "
+        f"t={d.t_mm:g} mm, N={d.n_joints}, bending={'on' if d.has_bending else 'off'}, "
+        f"stretch={d.stretch}; p = {args.p_kpa:g} kPa; method {args.method}"
+    )
+    print(
+        f"max contraction eps_max = {m.eps:.5f} ({100 * m.eps:.2f} %), h_min = {m.h_mm:.4f} mm, "
+        f"r_max = {m.r_max_mm:.4f} mm, expansion (r_max - r)/r = {m.expansion:.4f}"
+    )
+    rows = [
+        [f"{fr:.2f}", e, h, F, r, (r - d.r_mm) / d.r_mm, v / 1e3]
+        for fr, e, h, F, r, v in zip(
+            FRACTIONS, s.eps, s.h_mm, s.force_n, s.r_max_mm, s.volume_mm3
+        )
+    ]
+    print(
+        format_table(
+            ["eps/eps_max", "eps", "h_mm", "F_N", "r_max_mm", "expansion", "V_cm3"], rows
+        )
+    )
+    print(f"({s.total_iterations} Newton iterations, {1e3 * s.seconds:.1f} ms)")
+    return 0
