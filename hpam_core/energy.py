@@ -43,6 +43,7 @@ class _Constants:
     L0: np.ndarray  # (N-1,) relaxed meridian slant length (eq. 10)
     area_t: np.ndarray  # (N-1,) pi (r0_i + r0_{i+1}) L0_i t: shell volume of each cone
     c_bend: float  # N_fiber * E I / (2 L)
+    delta2: float  # (BEND_DELTA * L)^2, mm^2
     phi_end: float  # clamped end elevation (eq. 14: phi_0 = phi_N = theta)
     mu: np.ndarray
     alpha: np.ndarray
@@ -70,7 +71,11 @@ def constants(design: MuscleDesign) -> _Constants:
         L0=L0,
         area_t=area_t,
         c_bend=c_bend,
-        phi_end=design.elevation_rad,
+        delta2=(BEND_DELTA * design.link_mm) ** 2,
+        # the clamped end angle theta through the same regularised elevation, so that the
+        # straight relaxed fiber has exactly zero bending energy
+        phi_end=math.atan2(dz0, math.hypot(design.chord_mm / (design.n_joints - 1),
+                                           BEND_DELTA * design.link_mm)),
         mu=mu,
         alpha=alpha,
     )
@@ -192,7 +197,11 @@ def _rubber_link(ra, za, rb, zb, k: _Constants, stretch: str, order):
 # Fiber bending (eq. 14) on link vectors d_k = P_{k+1} - P_k.
 # ---------------------------------------------------------------------------------------------
 
-_RHO_FLOOR = 1e-12  # relative to the link length: keeps atan2's derivatives finite on the axis
+# The elevation atan2(dz, rho) has a cone-shaped kink where a link turns vertical (rho = 0; the
+# links of an alpha = 0 fiber do): bending uses rho_eff = sqrt(rho^2 + (delta L)^2), which keeps
+# the Hessian bounded (~1/(delta L)) and moves phi by (delta^2/2) tan(phi) rad, under 1e-6 rad for
+# links more than 45 deg from vertical.
+BEND_DELTA = 1e-3
 
 
 def elevations(P: np.ndarray) -> np.ndarray:
@@ -205,8 +214,8 @@ def _bending(P, k: _Constants, order):
     """Total bending energy; gradient over link vectors (..., Lk, 3); Hessian as link-space
     diagonal blocks (..., Lk, 3, 3) and super-diagonal blocks (..., Lk-1, 3, 3)."""
     d = np.diff(P, axis=-2)
-    rho = np.hypot(d[..., 0], d[..., 1])
     dz = d[..., 2]
+    rho = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + k.delta2)
     phi = np.arctan2(dz, rho)
     ext = np.empty(phi.shape[:-1] + (phi.shape[-1] + 2,))
     ext[..., 0] = k.phi_end
@@ -217,7 +226,7 @@ def _bending(P, k: _Constants, order):
     if order == 0:
         return e, None, None
     s2 = rho * rho + dz * dz
-    rho_s = np.maximum(rho, _RHO_FLOOR * np.sqrt(s2) + 1e-300)
+    rho_s = rho
     gphi = 2.0 * k.c_bend * (dphi[..., :-1] - dphi[..., 1:])  # dE/dphi_k
     ux, uy = d[..., 0] / rho_s, d[..., 1] / rho_s
     phi_r = -dz / s2

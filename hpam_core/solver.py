@@ -121,11 +121,21 @@ class _Problem:
         self.free_h = h_mm is None
         N = self.N
         cols = list(range(3, 3 * (N - 1)))
+        if design.alpha_deg == 0.0:
+            # bounds (16) read 0 <= theta <= pi, i.e. dy >= 0 for every link, and sum dy = 0:
+            # the fiber lies in the plane y = 0, so the y coordinates are not variables
+            cols = [c for c in cols if c % 3 != 1]
         if self.free_h:
             cols.append(3 * (N - 1) + 2)
         self.cols = np.array(cols)
+        self._contiguous = design.alpha_deg != 0.0 and not self.free_h
+        self._template = np.concatenate([self.A, np.zeros(3 * (N - 2)), self.B])
         self.n = len(cols)
-        self.m = N - 1
+        self.active: list[tuple[int, int]] = []  # azimuth bounds (16) held as equalities
+        beta = design.alpha_rad + math.pi
+        # b_lo = dy >= 0 (theta >= 0), b_hi = sin(beta) dx - cos(beta) dy >= 0 (theta <= beta)
+        self._bound_dir = np.array([[0.0, 1.0], [math.sin(beta), -math.cos(beta)]])
+        self._beta = beta
         self.nfev = 0
         # constant Hessian pattern of the link constraints: c_k = (|d_k|^2 - L^2) / (2L)
         k = np.arange(N - 1)
@@ -138,53 +148,73 @@ class _Problem:
         self._off_idx_t = (o + 3) * n3 + o
 
     def joints(self, x: np.ndarray) -> np.ndarray:
-        N = self.N
-        P = np.empty((N, 3))
-        P[0] = self.A
-        P[1:-1] = x[: 3 * (N - 2)].reshape(N - 2, 3)
-        P[-1] = self.B
-        if self.free_h:
-            P[-1, 2] = x[-1]
-        return P
+        P = self._template.copy()
+        P[self.cols] = x
+        return P.reshape(self.N, 3)
 
     def pack(self, P: np.ndarray) -> np.ndarray:
-        x = P[1:-1].ravel()
-        if self.free_h:
-            x = np.append(x, P[-1, 2])
-        return x.copy()
+        return np.asarray(P, dtype=float).reshape(-1)[self.cols].copy()
 
     def value(self, x) -> float:
         self.nfev += 1
         f, _, _ = objective(self.joints(x), self.d, self.p_mpa, 0)
         return -float(f)
 
+    @property
+    def m(self) -> int:
+        return self.N - 1 + len(self.active)
+
     def cons(self, P) -> tuple[np.ndarray, np.ndarray]:
-        """c (N-1,) and the full Jacobian (N-1, 3N)."""
+        """c (m,) and the full Jacobian (m, 3N): link lengths, then the active azimuth bounds."""
         D = np.diff(P, axis=0)
         c = (np.einsum("ij,ij->i", D, D) - self.L**2) / (2.0 * self.L)
         N = self.N
-        J = np.zeros((N - 1, N, 3))
+        J = np.zeros((self.m, N, 3))
         k = self._k
         J[k, k] = -D / self.L
         J[k, k + 1] = D / self.L
-        return c, J.reshape(N - 1, 3 * N)
+        if self.active:
+            links = np.array([a[0] for a in self.active])
+            dirs = self._bound_dir[[a[1] for a in self.active]]
+            c = np.concatenate([c, np.einsum("ij,ij->i", D[links, :2], dirs)])
+            rows = np.arange(N - 1, self.m)
+            J[rows, links, :2] = -dirs
+            J[rows, links + 1, :2] = dirs
+        return c, J.reshape(self.m, 3 * N)
+
+    def violated_bounds(self, P, tol: float = 1e-9) -> list[tuple[int, int]]:
+        """Links not held whose azimuth left [0, alpha + pi] (bounds 16), with the nearer side."""
+        held = {a[0] for a in self.active}
+        return [v for v in azimuth_violations(self.d, P, tol) if v[0] not in held]
+
+    def update_active(self, P) -> bool:
+        """Release held links that crossed to the opposite ray of their bound line (they are then
+        inside the bounds), add links that left the bounds. True if the set changed."""
+        D = np.diff(P, axis=0)[:, :2]
+        rays = np.array([[1.0, 0.0], [math.cos(self._beta), math.sin(self._beta)]])
+        keep = [a for a in self.active if D[a[0]] @ rays[a[1]] > 0.0]
+        changed = len(keep) != len(self.active)
+        self.active[:] = keep
+        new = self.violated_bounds(P)
+        self.active.extend(new)
+        return changed or bool(new)
 
     def lagrangian_hessian(self, H: np.ndarray, lam: np.ndarray) -> np.ndarray:
         """(H + sum_k lam_k Hess(c_k)) restricted to the free variables. H: (3N, 3N), consumed."""
-        s = lam / self.L
+        s = lam[: self.N - 1] / self.L  # the bounds are linear: no curvature
         Hf = H.reshape(-1)
         Hf[self._diag_idx] += np.repeat(np.concatenate([s, [0.0]]) + np.concatenate([[0.0], s]), 3)
         s3 = np.repeat(s, 3)
         Hf[self._off_idx] -= s3
         Hf[self._off_idx_t] -= s3
-        if self.free_h:
-            return H[np.ix_(self.cols, self.cols)]
-        return H[3 : 3 * (self.N - 1), 3 : 3 * (self.N - 1)]
+        if self._contiguous:
+            return H[3 : 3 * (self.N - 1), 3 : 3 * (self.N - 1)]
+        return H[np.ix_(self.cols, self.cols)]
 
     def force(self, G_full: np.ndarray, lam: np.ndarray, P: np.ndarray) -> float:
         """F = -df*/dh = d(g + lam.c)/dz_N with g = -f (envelope theorem)."""
         dz_last = P[-1, 2] - P[-2, 2]
-        return float(G_full[-1] + lam[-1] * dz_last / self.L)
+        return float(G_full[-1] + lam[self.N - 2] * dz_last / self.L)
 
 
 def _chol(A):
@@ -219,6 +249,7 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
     status = 1
     nit = 0
     perturbed = 0
+    changes = 0
     info = {}
     rho = None
     for nit in range(1, maxit + 1):
@@ -246,6 +277,15 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
         Lc, rho = _certify(W, J, wscale)
         info = dict(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=W, J=J, certified=Lc is not None)
         converged = stat <= tol and cres <= ctol
+        if converged and prob.active and changes < 4 * prob.N:
+            # an active bound whose multiplier has the wrong sign is released (active set)
+            lam_b = lam[prob.N - 1 :]
+            j = int(np.argmax(lam_b))
+            if lam_b[j] > 1e-7 * gscale:
+                del prob.active[j]
+                changes += 1
+                mu = 0.0
+                continue
         if Lc is not None:
             if converged:
                 status = 0
@@ -293,7 +333,13 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
             dn = -Y @ sla.solve_triangular(R1, c, trans="T")
             wmod = np.maximum(np.abs(w), 1e-8 * ws)
             gr = Z.T @ (Gx + W @ dn)
-            d = dn + Z @ (-V @ ((V.T @ gr) / wmod))
+            # flipped-curvature Newton step, each eigen-component capped at a fraction of a link
+            # (a box trust region): soft or negative modes cannot swamp the rest of the step
+            comp = np.clip(-(V.T @ gr) / wmod, -0.25 * prob.L, 0.25 * prob.L)
+            if w[0] < -opts["curv_tol"] * ws and abs(comp[0]) < 0.05 * prob.L:
+                # near a saddle the gradient has no grip on the negative mode: step along it
+                comp[0] = math.copysign(0.05 * prob.L, comp[0] if comp[0] != 0 else 1.0)
+            d = dn + Z @ (V @ comp)
         # l1 merit line search with a second-order correction (against the Maratos effect)
         mu = max(mu, 2.0 * np.max(np.abs(lam)) + 1e-12)
         csum = np.sum(np.abs(c))
@@ -327,6 +373,9 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
                 status = 2
                 break
         x = xt
+        if changes < 4 * prob.N and prob.update_active(prob.joints(x)):
+            changes += 1  # bounds held as equalities from the next iteration on
+            mu = 0.0
     return x, status, nit, info
 
 
@@ -460,14 +509,16 @@ def _diagnose(prob: _Problem, P: np.ndarray) -> dict:
     )
 
 
-def _azimuth_ok(design: MuscleDesign, P: np.ndarray, tol: float = 1e-6) -> bool:
-    """Bounds (16): each link's azimuth within [0, alpha + pi] (closed, with a tolerance)."""
-    d = np.diff(P, axis=0)
-    rho = np.hypot(d[:, 0], d[:, 1])
-    th = np.arctan2(d[:, 1], d[:, 0])
-    th = np.where(th < -0.5 * np.pi, th + 2 * np.pi, th)
-    horiz = rho > 1e-9 * design.link_mm  # vertical links have no azimuth
-    return bool(np.all((th[horiz] >= -tol) & (th[horiz] <= design.alpha_rad + np.pi + tol)))
+def azimuth_violations(design: MuscleDesign, P: np.ndarray, tol: float = 1e-9):
+    """(link, side) of each link whose azimuth is outside the closed bounds (16), [0, alpha + pi];
+    side 0 is the theta = 0 bound, 1 the theta = alpha + pi bound (the nearer one). Vertical
+    links have no azimuth and never violate."""
+    D = np.diff(P, axis=0)
+    rho = np.hypot(D[:, 0], D[:, 1])
+    beta = design.alpha_rad + math.pi
+    th = np.mod(np.arctan2(D[:, 1], D[:, 0]), 2 * np.pi)
+    bad = (rho > 1e-9 * design.link_mm) & (th > beta + tol) & (th < 2 * np.pi - tol)
+    return [(int(k), 1 if th[k] - beta < 2 * np.pi - th[k] else 0) for k in np.nonzero(bad)[0]]
 
 
 def _build_result(prob, info, status, nit, method, opts) -> SolveResult:
@@ -486,7 +537,7 @@ def _build_result(prob, info, status, nit, method, opts) -> SolveResult:
         status = 3
     if status == 5 and ok_first and second_ok:
         status = 0
-    if status == 0 and not _azimuth_ok(d, P):
+    if status == 0 and azimuth_violations(d, P, 1e-6):
         status = 6
     allfinite = np.all(np.isfinite(P)) and np.isfinite(terms.f) and np.isfinite(force)
     if not allfinite:
