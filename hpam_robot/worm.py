@@ -1,0 +1,506 @@
+"""A peristaltic worm: n h-PAMs in series between rigid lids, crawling inside a straight pipe.
+
+Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :mod:`.units`)
+--------------------------------------------------------------------------------------------
+- The pipe axis is world x; the head is the +x end. Lids ``lid0`` (tail) .. ``lid{n}`` (head) are
+  cylinders of the muscle's end radius r. ``lid0`` slides on world x; ``lid{k+1}`` is a child of
+  ``lid{k}`` on a slide joint along x whose coordinate is the extension of muscle k beyond h_max
+  (muscle k, counted from the tail, spans lid k -> lid k+1). All internal elements therefore act
+  between neighbours and conserve the worm's axial momentum.
+- Muscle k is the spatial tendon ``muscle{k}`` between sites on the facing lid faces, driven by the
+  motor actuator ``muscle{k}`` (ctrl = tendon force, written by :class:`MuscleBank`). Its length
+  is limited to [0, h_max]: braided fibers are inextensible (``solreflimit`` stiff, see
+  ``limit_timeconst_s``).
+- Return spring: muscles only pull, so each segment is re-extended by a passive internal spring
+  (stiffness ``spring_stiffness_n_per_m``, force ``spring_preload_n`` at h_max, pushing the lids
+  apart) and damped by ``muscle_damping_ns_per_m``: joint stiffness and damping on the lid slide
+  (joint damping is integrated implicitly by MuJoCo's Euler integrator; no tendon damping, which
+  breaks momentum conservation with the implicit integrators).
+- Anchoring follows the table's bulge. Each muscle has a ``waist{k}`` body held at the muscle's
+  midpoint (a joint equality) that carries ``n_pads`` small spherical pads on radial slide joints.
+  A position servo (actuator ``pad{k}_{j}``, stiffness ``pad_servo_n_per_m``) drives every pad's
+  outer surface to the muscle's bulge radius r_max(eps, p) from the table. While r_max < R_pipe the
+  pads hover clear of the wall. Once the bulge reaches the wall, the servo target is set past the
+  wall by N_pad / kp, so the pad presses the wall with N_pad, the wall force of the inflated
+  membrane: pressure times contact area,
+
+      N = p * A,   A = 2 pi R_pipe * w,   w = h * sqrt((r_max - R_pipe) / (r_max - r)),
+
+  where h = h_max (1 - eps) and w is the width of the band of the free (unconfined) bulge that
+  lies beyond the wall, for a meridian approximated by a parabola through the lid edges (r at the
+  ends, r_max at the equator): w = 0 when the bulge just touches, w -> h when the wall is at the
+  lid radius. Friction (coefficient ``friction``) on the pads then holds the muscle. The pads never
+  change size, so no geom_rbound/aabb update is needed. The confinement's effect on the muscle's
+  own force is not modelled (the table is for a free muscle).
+- The pipe is a ring of ``n_wall_sides`` flat boxes per ``pipe_segment_m`` of length (MuJoCo
+  collides a concave mesh as its convex hull), aligned so every pad faces the middle of a face.
+  Only pads collide, and only with the wall.
+
+Units: SI (m, kg, s, N); muscle designs in mm (hpam_core); pressures in kPa.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from functools import cached_property
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from hpam_core import MuscleDesign, preset
+
+from . import units
+from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+
+DEFAULT_TIMESTEP_S = 1e-4
+"""Chosen from the timestep study in benchmarks/bench_worm.py."""
+
+MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+
+
+def _check(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False):
+    if integer:
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
+    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        br = "(" if lo_open else "["
+        raise ValueError(f"{name} must be in {br}{lo}, {hi}], got {value!r}")
+
+
+@dataclass(frozen=True)
+class WormConfig:
+    """Parameters of the worm and its pipe (SI units; the muscle design in mm).
+
+    design                  the muscle (hpam_core.MuscleDesign; default preset "table1-a60")
+    n_muscles               muscles in series, in [1, 32]
+    pipe_radius_m           inner radius of the pipe, in (r, r + 0.5 h_max]
+    friction                pad-wall Coulomb friction coefficient, in [0, 3]
+    lid_mass_kg             mass of each lid, in (0, 10]
+    muscle_mass_kg          mass of each muscle (half in its waist body, half in its pads), (0, 10]
+    lid_thickness_m         axial thickness of a lid, in (0, 0.1]
+    spring_stiffness_n_per_m  return spring of a segment, in [0, 1e6]
+    spring_preload_n        return-spring force at L = h_max (pushes the lids apart), in [0, 1e4]
+    muscle_damping_ns_per_m internal damping of a segment, in [0, 1e4]
+    n_pads                  wall pads per muscle, in [1, 12]
+    pad_radius_m            radius of a pad sphere, in (0, 0.5 r]
+    pad_servo_n_per_m       stiffness of the pad position servo, in (0, 1e6]
+    pad_damping_ns_per_m    damping of a pad's radial slide, in [0, 1e4]
+    n_wall_sides            flat faces of the pipe's cross-section, a multiple of n_pads, [3, 64]
+    pipe_segment_m          axial length of one ring of wall boxes, in (0, 10]
+    pipe_behind_m, pipe_ahead_m  pipe length behind the tail and ahead of the head, in [0, 100]
+    wall_thickness_m        thickness of the wall boxes, in (0, 0.1]
+    timestep_s              physics timestep, in (0, 0.01]
+    limit_timeconst_s       solref time constant of tendon limits, contacts and equalities; 0 means
+                            2 * timestep (the stiffest MuJoCo allows); else in [2 timestep, 1]
+    gravity                 (3,) m/s^2
+    """
+
+    design: MuscleDesign = field(default_factory=lambda: preset("table1-a60"))
+    n_muscles: int = 6
+    pipe_radius_m: float = 0.030
+    friction: float = 0.6
+    lid_mass_kg: float = 0.010
+    muscle_mass_kg: float = 0.010
+    lid_thickness_m: float = 0.004
+    spring_stiffness_n_per_m: float = 5000.0
+    spring_preload_n: float = 5.0
+    muscle_damping_ns_per_m: float = 5.0
+    n_pads: int = 4
+    pad_radius_m: float = 0.004
+    pad_servo_n_per_m: float = 300.0
+    pad_damping_ns_per_m: float = 1.5
+    n_wall_sides: int = 12
+    pipe_segment_m: float = 2.0
+    pipe_behind_m: float = 0.3
+    pipe_ahead_m: float = 0.6
+    wall_thickness_m: float = 0.003
+    timestep_s: float = DEFAULT_TIMESTEP_S
+    limit_timeconst_s: float = 0.0
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.design, MuscleDesign):
+            raise ValueError(f"design must be a MuscleDesign, got {type(self.design).__name__}")
+        r = units.mm_to_m(self.design.r_mm)
+        h = units.mm_to_m(self.design.h_max_mm)
+        _check("n_muscles", self.n_muscles, 1, 32, integer=True)
+        _check("pipe_radius_m", self.pipe_radius_m, r, r + 0.5 * h, lo_open=True)
+        _check("friction", self.friction, 0.0, 3.0)
+        _check("lid_mass_kg", self.lid_mass_kg, 0.0, 10.0, lo_open=True)
+        _check("muscle_mass_kg", self.muscle_mass_kg, 0.0, 10.0, lo_open=True)
+        _check("lid_thickness_m", self.lid_thickness_m, 0.0, 0.1, lo_open=True)
+        _check("spring_stiffness_n_per_m", self.spring_stiffness_n_per_m, 0.0, 1e6)
+        _check("spring_preload_n", self.spring_preload_n, 0.0, 1e4)
+        _check("muscle_damping_ns_per_m", self.muscle_damping_ns_per_m, 0.0, 1e4)
+        _check("n_pads", self.n_pads, 1, 12, integer=True)
+        _check("pad_radius_m", self.pad_radius_m, 0.0, 0.5 * r, lo_open=True)
+        _check("pad_servo_n_per_m", self.pad_servo_n_per_m, 0.0, 1e6, lo_open=True)
+        _check("pad_damping_ns_per_m", self.pad_damping_ns_per_m, 0.0, 1e4)
+        _check("n_wall_sides", self.n_wall_sides, 3, 64, integer=True)
+        if self.n_wall_sides % self.n_pads:
+            raise ValueError(
+                f"n_wall_sides must be a multiple of n_pads = {self.n_pads}, got {self.n_wall_sides}"
+            )
+        _check("pipe_segment_m", self.pipe_segment_m, 0.0, 10.0, lo_open=True)
+        _check("pipe_behind_m", self.pipe_behind_m, 0.0, 100.0)
+        _check("pipe_ahead_m", self.pipe_ahead_m, 0.0, 100.0)
+        _check("wall_thickness_m", self.wall_thickness_m, 0.0, 0.1, lo_open=True)
+        _check("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
+        if self.limit_timeconst_s != 0.0:
+            _check("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
+        g = tuple(float(v) for v in self.gravity)
+        if len(g) != 3 or not all(math.isfinite(v) for v in g):
+            raise ValueError(f"gravity must be 3 finite numbers (m/s^2), got {self.gravity!r}")
+        object.__setattr__(self, "gravity", g)
+
+    def with_(self, **changes) -> WormConfig:
+        """A copy with some fields changed (validated again)."""
+        unknown = set(changes) - {f.name for f in fields(self)}
+        if unknown:
+            raise ValueError(f"unknown WormConfig fields {sorted(unknown)}")
+        from dataclasses import replace
+
+        return replace(self, **changes)
+
+    # ---- derived (SI) ------------------------------------------------------------------------
+    @property
+    def r_m(self) -> float:
+        """Muscle end (lid) radius in m."""
+        return units.mm_to_m(self.design.r_mm)
+
+    @property
+    def h_max_m(self) -> float:
+        """Relaxed muscle length in m."""
+        return units.mm_to_m(self.design.h_max_mm)
+
+    @property
+    def pitch_m(self) -> float:
+        """Relaxed distance between neighbouring lid centres (m)."""
+        return self.h_max_m + self.lid_thickness_m
+
+    @property
+    def body_length_m(self) -> float:
+        """Relaxed length of the worm, tail face to head face (m)."""
+        return self.n_muscles * self.pitch_m + self.lid_thickness_m
+
+    @property
+    def solref_timeconst_s(self) -> float:
+        return self.limit_timeconst_s or 2.0 * self.timestep_s
+
+
+_SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
+_WALL_BIT = 2  # pads: contype = _WALL_BIT, walls: conaffinity = _WALL_BIT; nothing else collides
+
+
+def pad_angles(n_pads: int) -> NDArray:
+    """Angular positions (rad) of a muscle's pads about the pipe axis."""
+    return 2.0 * np.pi * np.arange(n_pads) / n_pads
+
+
+def wall_force_n(config: WormConfig, eps, p_kpa, r_max_m) -> NDArray:
+    """Total wall normal force (N) of one muscle: p * A with the contact-band model of the module
+    docstring; 0 while the bulge r_max_m (m) is inside the pipe. Broadcasts."""
+    R, r = config.pipe_radius_m, config.r_m
+    rm = np.asarray(r_max_m, dtype=float)
+    over = np.maximum(rm - R, 0.0)
+    frac = np.sqrt(over / np.maximum(rm - r, 1e-12))
+    h = config.h_max_m * (1.0 - np.asarray(eps, dtype=float))
+    area = 2.0 * np.pi * R * h * np.minimum(frac, 1.0)
+    return units.kpa_to_pa(p_kpa) * area
+
+
+def pad_target_curve(config: WormConfig):
+    """The FieldFn of the pad servo target (joint position, m) from (eps, p, F, r_max)."""
+    R, r, kp, npad = config.pipe_radius_m, config.r_m, config.pad_servo_n_per_m, config.n_pads
+
+    def fn(eps, p_kpa, force_n, r_max_m):
+        N = wall_force_n(config, eps, p_kpa, r_max_m)
+        return np.where(r_max_m <= R, r_max_m - r, (R - r) + N / (npad * kp))
+
+    return fn
+
+
+def worm_curves(table: ForceLookup, config: WormConfig,
+                resolution: CurveResolution = CurveResolution()) -> MuscleCurves:
+    """The resampled curves a worm's bank needs: muscle force, r_max and the pad target."""
+    return MuscleCurves(table, resolution=resolution,
+                        extra={"pad_target_m": pad_target_curve(config)},
+                        h_max_mm=config.design.h_max_mm)
+
+
+def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
+    """The worm in its pipe as an MjSpec (see the module docstring for the model)."""
+    c = config
+    n, r, h, t = c.n_muscles, c.r_m, c.h_max_m, c.lid_thickness_m
+    tc = c.solref_timeconst_s
+    spec = mujoco.MjSpec()
+    spec.modelname = f"hpam_worm_{n}"
+    spec.option.timestep = c.timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.option.gravity = list(c.gravity)
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    spec.compiler.autolimits = True
+    spec.visual.global_.offwidth = 640
+    spec.visual.global_.offheight = 480
+
+    world = spec.worldbody
+    world.add_light(pos=[0.1, 0, 0.6], dir=[0, 0, -1])
+    # --- pipe ---------------------------------------------------------------------------------
+    x0 = -c.pipe_behind_m
+    x1 = c.body_length_m + c.pipe_ahead_m
+    n_rings = max(1, math.ceil((x1 - x0) / c.pipe_segment_m))
+    seg = (x1 - x0) / n_rings
+    R, wt = c.pipe_radius_m, c.wall_thickness_m
+    half_w = R * math.tan(math.pi / c.n_wall_sides) + wt
+    for j in range(n_rings):
+        ring = world.add_body(name=f"pipe{j}", pos=[x0 + (j + 0.5) * seg, 0, 0])
+        for s in range(c.n_wall_sides):
+            th = 2 * math.pi * s / c.n_wall_sides
+            ring.add_geom(
+                name=f"wall{j}_{s}",
+                type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=[0.5 * seg, 0.5 * wt, half_w],
+                pos=[0, (R + 0.5 * wt) * math.cos(th), (R + 0.5 * wt) * math.sin(th)],
+                quat=[math.cos(th / 2), math.sin(th / 2), 0, 0],
+                contype=0,
+                conaffinity=_WALL_BIT,
+                friction=[c.friction, 0.005, 0.0001],
+                solref=[tc, 1.0],
+                solimp=_SOLIMP,
+                condim=3 if c.friction > 0 else 1,
+                rgba=[0.7, 0.7, 0.75, 0.25],
+                group=1,
+            )
+    # --- lids, waists, pads ---------------------------------------------------------------
+    zx = [math.cos(math.pi / 4), 0, math.sin(math.pi / 4), 0]  # cylinder axis z -> x
+    ang = pad_angles(c.n_pads)
+    rho = c.pad_radius_m
+    m_pad = 0.5 * c.muscle_mass_kg / c.n_pads
+    pad_range = [-0.5 * rho, (R - r) + 0.5 * rho]
+    parent = world
+    lids = []
+    for k in range(n + 1):
+        pos = [0, 0, 0] if k == 0 else [c.pitch_m, 0, 0]
+        lid = parent.add_body(name=f"lid{k}", pos=pos)
+        jn = lid.add_joint(name=f"lid{k}_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+        if k > 0:
+            jn.stiffness = [c.spring_stiffness_n_per_m, 0.0, 0.0] if _is_list(jn.stiffness) \
+                else c.spring_stiffness_n_per_m
+            if c.spring_stiffness_n_per_m > 0:
+                jn.springref = c.spring_preload_n / c.spring_stiffness_n_per_m
+            jn.damping = [c.muscle_damping_ns_per_m, 0.0, 0.0] if _is_list(jn.damping) \
+                else c.muscle_damping_ns_per_m
+        lid.add_geom(name=f"lid{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[r, 0.5 * t, 0],
+                     quat=zx, mass=c.lid_mass_kg, contype=0, conaffinity=0,
+                     rgba=[0.2, 0.4, 0.8, 1])
+        lid.add_site(name=f"lid{k}_rear", pos=[-0.5 * t, 0, 0])
+        lid.add_site(name=f"lid{k}_front", pos=[0.5 * t, 0, 0])
+        if k < n:
+            w = lid.add_body(name=f"waist{k}", pos=[0.5 * t + 0.5 * h, 0, 0])
+            w.add_joint(name=f"waist{k}_x", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[1, 0, 0])
+            w.add_geom(name=f"muscle{k}", type=mujoco.mjtGeom.mjGEOM_ELLIPSOID,
+                       size=[0.5 * h, 0.9 * r, 0.9 * r], mass=0.5 * c.muscle_mass_kg,
+                       contype=0, conaffinity=0, rgba=[0.9, 0.5, 0.2, 0.35])
+            for j, th in enumerate(ang):
+                u = [0.0, math.cos(th), math.sin(th)]
+                pb = w.add_body(name=f"pad{k}_{j}", pos=[0, 0, 0])
+                pj = pb.add_joint(name=f"pad{k}_{j}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=u,
+                                  range=pad_range)
+                pj.damping = [c.pad_damping_ns_per_m, 0.0, 0.0] if _is_list(pj.damping) \
+                    else c.pad_damping_ns_per_m
+                pj.solref_limit = [tc, 1.0]
+                pb.add_geom(name=f"pad{k}_{j}", type=mujoco.mjtGeom.mjGEOM_SPHERE,
+                            size=[rho, 0, 0], pos=[(r - rho) * v for v in u], mass=m_pad,
+                            contype=_WALL_BIT, conaffinity=0,
+                            friction=[c.friction, 0.005, 0.0001], solref=[tc, 1.0],
+                            solimp=_SOLIMP, condim=3 if c.friction > 0 else 1,
+                            rgba=[0.1, 0.7, 0.3, 1])
+        lids.append(lid)
+        parent = lid
+    # --- muscles: tendons, limits, actuators, waist equalities ---------------------------------
+    for k in range(n):
+        ten = spec.add_tendon(name=f"muscle{k}", limited=True, range=[0.0, h],
+                              solref_limit=[tc, 1.0], solimp_limit=_SOLIMP,
+                              rgba=[0.9, 0.3, 0.1, 1], width=0.002)
+        ten.wrap_site(f"lid{k}_front")
+        ten.wrap_site(f"lid{k + 1}_rear")
+        eq = spec.add_equality(name=f"waist{k}", type=mujoco.mjtEq.mjEQ_JOINT,
+                               name1=f"waist{k}_x", name2=f"lid{k + 1}_x")
+        d = np.zeros(len(eq.data))
+        d[1] = 0.5  # waist displacement = half the muscle's extension: the midpoint
+        eq.data = d
+        eq.solref = [tc, 1.0]
+        eq.solimp = _SOLIMP
+    # actuators muscle by muscle: [muscle k, pad k_0 .. pad k_{n_pads-1}], so the bank writes
+    # all controls of a step in one contiguous block
+    kp = c.pad_servo_n_per_m
+    for k in range(n):
+        act = spec.add_actuator(name=f"muscle{k}", target=f"muscle{k}",
+                                trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        act.gainprm = _prm(1.0)
+        act.ctrllimited = False
+        for j in range(c.n_pads):
+            act = spec.add_actuator(name=f"pad{k}_{j}", target=f"pad{k}_{j}",
+                                    trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.gainprm = _prm(kp)
+            act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            act.biasprm = _prm(0.0, -kp, 0.0)
+            act.ctrllimited = False
+    world.add_camera(name="side", pos=[0.5 * c.body_length_m, -0.9, 0.25],
+                    xyaxes=[1, 0, 0, 0, 0.27, 0.96])
+    return spec
+
+
+def _is_list(v) -> bool:
+    return hasattr(v, "__len__")
+
+
+def _prm(*vals) -> list[float]:
+    p = [0.0] * 10
+    p[: len(vals)] = vals
+    return p
+
+
+def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None) -> Path:
+    """Write the worm's MJCF (default ``models/worm.xml``); it loads with
+    ``mujoco.MjModel.from_xml_path`` (the muscles then need a :class:`MuscleBank` to act)."""
+    path = Path(path) if path is not None else MODELS_DIR / "worm.xml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    spec = build_spec(config)
+    spec.compile()
+    path.write_text(spec.to_xml())
+    return path
+
+
+class Worm:
+    """A compiled worm with its muscle bank: the physics the gait, examples and envs drive.
+
+    Parameters
+    ----------
+    config : WormConfig
+    table : ForceLookup, optional
+        The muscle's force table; default ``hpam_core.table.get_table(config.design)``.
+    curves : MuscleCurves, optional
+        Precomputed :func:`worm_curves` (share them between worms of one config).
+    valve_tau_s : float
+        Valve time constant (s), see :class:`MuscleBank`.
+    """
+
+    def __init__(
+        self,
+        config: WormConfig = WormConfig(),
+        table: ForceLookup | None = None,
+        *,
+        curves: MuscleCurves | None = None,
+        valve_tau_s: float = 0.05,
+    ) -> None:
+        if curves is None:
+            if table is None:
+                from hpam_core.table import get_table
+
+                table = get_table(config.design)
+            curves = worm_curves(table, config)
+        self.config = config
+        self.spec = build_spec(config)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        n, npad = config.n_muscles, config.n_pads
+        names = [f"muscle{k}" for k in range(n)]
+        pad_ids = np.array(
+            [[self.model.actuator(f"pad{k}_{j}").id for j in range(npad)] for k in range(n)]
+        )
+        self.bank = MuscleBank(self.model, self.data, curves, names, names,
+                               valve_tau_s=valve_tau_s,
+                               aux=[AuxOutput("pad_target_m", pad_ids)])
+        m = self.model
+        self.lid_body_ids = np.array([m.body(f"lid{k}").id for k in range(n + 1)])
+        self.waist_body_ids = np.array([m.body(f"waist{k}").id for k in range(n)])
+        self._pad_geom_muscle = np.full(m.ngeom, -1)
+        for k in range(n):
+            for j in range(npad):
+                self._pad_geom_muscle[m.geom(f"pad{k}_{j}").id] = k
+        self._cf = np.zeros(6)
+        self.bank.reset(0.0)
+
+    @property
+    def n(self) -> int:
+        return self.config.n_muscles
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    def reset(self, qpos_noise_m: float = 0.0, rng: np.random.Generator | None = None) -> None:
+        """Relaxed, at rest, pressures 0; optional uniform noise (m) on the lid extensions (needs
+        ``rng``)."""
+        mujoco.mj_resetData(self.model, self.data)
+        if qpos_noise_m:
+            if rng is None:
+                raise ValueError("rng is required when qpos_noise_m > 0")
+            adr = [self.model.joint(f"lid{k}_x").qposadr[0] for k in range(1, self.n + 1)]
+            self.data.qpos[adr] = -rng.uniform(0.0, qpos_noise_m, size=len(adr))
+        self.bank.reset(0.0)
+
+    def lid_x(self) -> NDArray:
+        """World x of the lid centres (m), tail to head, a copy."""
+        return self.data.xpos[self.lid_body_ids, 0].copy()
+
+    def centroid_x(self) -> float:
+        """Mean x of the lid centres (m)."""
+        return float(self.data.xpos[self.lid_body_ids, 0].mean())
+
+    def momentum_x(self) -> float:
+        """Total axial momentum (kg m/s) of the worm."""
+        mujoco.mj_subtreeVel(self.model, self.data)
+        return float(self.data.subtree_linvel[0, 0] * self.model.body_subtreemass[0])
+
+    def wall_force_n(self) -> NDArray:
+        """Total wall normal force on each muscle's pads (N), from the current contacts."""
+        out = np.zeros(self.n)
+        d, m = self.data, self.model
+        for i in range(d.ncon):
+            con = d.contact[i]
+            k = max(self._pad_geom_muscle[con.geom1], self._pad_geom_muscle[con.geom2])
+            if k >= 0:
+                mujoco.mj_contactForce(m, d, i, self._cf)
+                out[k] += self._cf[0]
+        return out
+
+    def wall_force_model_n(self) -> NDArray:
+        """The wall force p * A (N) the contact-band model asks for at the current state."""
+        b = self.bank
+        eps = b.eps
+        r_max = b.curves.evaluate(eps, b.pressure_kpa)[:, b.curves.field("r_max_m")]
+        return wall_force_n(self.config, eps, b.pressure_kpa, r_max)
+
+    def energy_j(self) -> float:
+        """Kinetic + potential (springs, gravity) energy (J); needs a step or mj_forward first."""
+        return float(self.data.energy.sum())
+
+    @cached_property
+    def stroke_max_m(self) -> float:
+        """eps_max(p_kpa_max) * h_max: the largest muscle stroke (m)."""
+        c = self.bank.curves
+        return float(c.eps_max(c.p_kpa_max)) * self.config.h_max_m
+
+
+__all__ = [
+    "DEFAULT_TIMESTEP_S",
+    "MODELS_DIR",
+    "Worm",
+    "WormConfig",
+    "build_spec",
+    "pad_angles",
+    "pad_target_curve",
+    "wall_force_n",
+    "worm_curves",
+    "write_mjcf",
+]
