@@ -26,6 +26,7 @@ import scipy.optimize as sopt
 from scipy.linalg.lapack import dpotrf as _potrf
 from scipy.linalg.lapack import dpotrs as _potrs
 
+from ._blas import single_thread_blas
 from .design import MuscleDesign
 from .energy import energy_terms, objective
 from .result import STATUS_MESSAGES, ConvergenceError, SolveResult
@@ -252,13 +253,37 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
     changes = 0
     info = {}
     rho = None
+    # After a full Newton step from a point already close (stationarity <= 1e-5) and certified,
+    # the next check needs the gradient only: the Hessian moved by O(1e-5) relative, far inside
+    # the certified curvature margin (~1e-3), so the previous certificate stands.
+    light_ok = opts.get("light_check", True) and not opts.get("eig", False)
+    prev = None  # (stat, certified, W) of the previous iterate when its full step was taken
     for nit in range(1, maxit + 1):
         P = prob.joints(x)
-        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2)
+        light = light_ok and prev is not None and prev[0] <= 1e-5 and prev[1]
+        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2)
         prob.nfev += 1
         if not np.isfinite(f):
             status = 4
             break
+        if light:
+            G = -Gp.ravel()
+            c, Jf = prob.cons(P)
+            J = Jf[:, cols]
+            JJt = _chol(J @ J.T)
+            if JJt is not None:
+                lam = -_cho_solve(JJt, J @ G[cols])
+                gscale = max(np.max(np.abs(G[cols])), 1e-300)
+                stat = np.max(np.abs(G[cols] + J.T @ lam)) / gscale
+                cres = np.max(np.abs(c)) / prob.L
+                lam_b = lam[prob.N - 1 :]
+                if stat <= tol and cres <= ctol and not np.any(lam_b > 1e-7 * gscale):
+                    info = dict(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=prev[2], J=J,
+                                certified=True)
+                    status = 0
+                    break
+            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2)  # not yet: a full iteration
+        prev = None
         G = -Gp.ravel()
         c, Jf = prob.cons(P)
         Gx = G[cols]
@@ -300,6 +325,7 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
                 break
             lp = _cho_solve(Sc, c - J @ Xr)
             d = -(Xr + XJ @ lp)
+            newton_step = (stat, True, W)
         else:
             # indefinite on the tangent space: null-space step with flipped curvature
             Q, R = np.linalg.qr(J.T, mode="complete")
@@ -335,6 +361,7 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
             gr = Z.T @ (Gx + W @ dn)
             # flipped-curvature Newton step, each eigen-component capped at a fraction of a link
             # (a box trust region): soft or negative modes cannot swamp the rest of the step
+            newton_step = None
             comp = np.clip(-(V.T @ gr) / wmod, -0.25 * prob.L, 0.25 * prob.L)
             if w[0] < -opts["curv_tol"] * ws and abs(comp[0]) < 0.05 * prob.L:
                 # near a saddle the gradient has no grip on the negative mode: step along it
@@ -373,6 +400,7 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
                 status = 2
                 break
         x = xt
+        prev = newton_step if alpha == 1.0 else None
         if changes < 4 * prob.N and prob.update_active(prob.joints(x)):
             changes += 1  # bounds held as equalities from the next iteration on
             mu = 0.0
@@ -624,17 +652,18 @@ def solve(
         if h is not None and abs(P0[-1, 2] - h) > 0:
             P0 = P0.copy()
             P0[:, 2] *= h / P0[-1, 2]
-    if method == "newton":
-        x, status, nit, info = _newton(prob, prob.pack(P0), opts)
-        if not info:
-            info = _diagnose(prob, prob.joints(x))
-    else:
-        P, res, nfev = _slsqp(design, p, h, P0, opts)
-        prob.nfev = nfev
-        info = _diagnose(prob, P)
-        status = 0 if res.success else 5
-        nit = int(res.nit)
-    return _build_result(prob, info, status, nit, method, opts)
+    with single_thread_blas():
+        if method == "newton":
+            x, status, nit, info = _newton(prob, prob.pack(P0), opts)
+            if not info:
+                info = _diagnose(prob, prob.joints(x))
+        else:
+            P, res, nfev = _slsqp(design, p, h, P0, opts)
+            prob.nfev = nfev
+            info = _diagnose(prob, P)
+            status = 0 if res.success else 5
+            nit = int(res.nit)
+        return _build_result(prob, info, status, nit, method, opts)
 
 
 def _guess_h_min(design: MuscleDesign) -> float:

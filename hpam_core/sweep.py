@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._blas import single_thread_blas
 from .design import MuscleDesign
 from .result import ConvergenceError, SolveResult
 from .solver import solve
@@ -43,6 +44,22 @@ class SweepResult:
     @property
     def total_iterations(self) -> int:
         return int(self.nit.sum()) + self.max_result.nit
+
+
+def _extrapolate(prev: list[tuple[float, np.ndarray]], h: float) -> np.ndarray | None:
+    """Lagrange extrapolation of the last (up to 3) shapes to height h: the start of the next
+    solve is O(step^k) from its answer with k previous points."""
+    if not prev:
+        return None
+    hs = [p[0] for p in prev]
+    out = np.zeros_like(prev[0][1])
+    for i, (hi, Pi) in enumerate(prev):
+        w = 1.0
+        for j, hj in enumerate(hs):
+            if j != i:
+                w *= (h - hj) / (hi - hj)
+        out += w * Pi
+    return out
 
 
 def default_fractions(n: int) -> np.ndarray:
@@ -75,6 +92,11 @@ def sweep(
         raise ValueError(f"fractions must be a non-empty 1-D finite array, got shape {fr.shape}")
     if fr[0] <= 0.0 or fr[-1] > 1.0 or np.any(np.diff(fr) <= 0.0):
         raise ValueError("fractions must be strictly increasing in (0, 1]")
+    with single_thread_blas():
+        return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0)
+
+
+def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0) -> SweepResult:
     rmax = solve(design, p_kpa, method=method, options=opts)
     if not rmax.success:
         raise ConvergenceError(f"maximum-contraction solve failed: {rmax.message}", rmax)
@@ -90,12 +112,7 @@ def sweep(
         if fr[i] == 1.0:
             res = rmax
         else:
-            x0 = None
-            if len(prev) == 2:
-                (h1, P1), (h2, P2) = prev
-                x0 = P2 + (P2 - P1) * ((h - h2) / (h2 - h1))
-            elif len(prev) == 1:
-                x0 = prev[0][1]
+            x0 = _extrapolate(prev, h)
             res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
             if not res.success and x0 is not None:
                 res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
@@ -103,7 +120,7 @@ def sweep(
                 raise ConvergenceError(
                     f"sweep point eps={e:.6f} (h={h:.4f} mm) failed: {res.message}", res
                 )
-            prev = (prev + [(h, res.joints)])[-2:]
+            prev = (prev + [(h, res.joints)])[-3:]
         out["h"][i], out["F"][i] = res.h_mm, res.force_n
         out["rmax"][i], out["V"][i] = res.r_max_mm, res.volume_mm3
         nit[i] = 0 if res is rmax else res.nit
