@@ -111,33 +111,51 @@ def speed():
     print("\n== speed: max-contraction solve, Table 1 alpha = 60, N = 30 (medians, same run)")
     d = preset("table1-a60")
     tn, rn = timed(lambda: solve(d, 50.0), 31)
-    ts, rs = timed(lambda: solve(d, 50.0, method="slsqp"), 7)
-    print(f"{'method':>8} {'median ms':>10} {'eps_max':>12} {'|d eps| vs newton':>18} {'success':>8}")
-    print(f"{'newton':>8} {1e3 * tn:>10.2f} {rn.eps:>12.8f} {0.0:>18.1e} {rn.success!s:>8}")
-    print(f"{'slsqp':>8} {1e3 * ts:>10.2f} {rs.eps:>12.8f} {abs(rs.eps - rn.eps):>18.1e} {rs.success!s:>8}")
-    print(f"speed-up newton / slsqp: {ts / tn:.1f}x (target >= 50x; target newton <= 5 ms)")
+    ts, rs = timed(lambda: solve(d, 50.0, method="slsqp"), 3)
+    tx, rx = timed(lambda: solve(d, 50.0, method="slsqp", options={"jac": "exact"}), 7)
+    ref = solve(d, 50.0, options={"tol": 1e-12})
+    print(f"{'method':>22} {'median ms':>10} {'|eps - ref|':>12} {'nfev':>6} {'success':>8} {'vs newton':>10}")
+    for name, t, r in (
+        ("newton", tn, rn),
+        ("slsqp (paper: FD jac)", ts, rs),
+        ("slsqp (exact jac)", tx, rx),
+    ):
+        print(
+            f"{name:>22} {1e3 * t:>10.2f} {abs(r.eps - ref.eps):>12.1e} {r.nfev:>6} "
+            f"{r.success!s:>8} {t / tn:>9.0f}x"
+        )
+    print("(targets: newton <= 5 ms; >= 50x faster than the slsqp baseline)")
 
-    print("\n-- over designs and pressures (max contraction)")
-    print(f"{'design':>12} {'p_kpa':>6} {'newton ms':>10} {'slsqp ms':>9} {'ratio':>6} {'slsqp ok':>8} {'|d eps|':>9}")
-    ratios, fails, n = [], 0, 0
+    print("\n-- over designs and pressures (max contraction; slsqp = the paper's recipe)")
+    print(
+        f"{'design':>12} {'p_kpa':>6} {'newton ms':>10} {'slsqp ms':>9} {'ratio':>6} "
+        f"{'exact-jac ms':>12} {'ratio':>6} {'slsqp ok':>8} {'|d eps|':>9}"
+    )
+    ratios, ratios_x, fails, n = [], [], 0, 0
     for name in ("table1-a60", "table1-a90", "table1-a120"):
         dd = preset(name)
         for p in (5.0, 20.0, 50.0, 100.0, 200.0):
             tn_, rn_ = timed(lambda dd=dd, p=p: solve(dd, p), 5)
             ts_, rs_ = timed(lambda dd=dd, p=p: solve(dd, p, method="slsqp"), 1)
+            tx_, rx_ = timed(
+                lambda dd=dd, p=p: solve(dd, p, method="slsqp", options={"jac": "exact"}), 1
+            )
             n += 1
-            ok = rs_.success and abs(rs_.eps - rn_.eps) < 1e-5
+            ok = rs_.success and abs(rs_.eps - rn_.eps) < 1e-6
             if ok:
                 ratios.append(ts_ / tn_)
             else:
                 fails += 1
+            if rx_.success:
+                ratios_x.append(tx_ / tn_)
             print(
                 f"{name:>12} {p:>6g} {1e3 * tn_:>10.2f} {1e3 * ts_:>9.1f} {ts_ / tn_:>6.0f} "
-                f"{ok!s:>8} {abs(rs_.eps - rn_.eps):>9.1e}"
+                f"{1e3 * tx_:>12.1f} {tx_ / tn_:>6.0f} {ok!s:>8} {abs(rs_.eps - rn_.eps):>9.1e}"
             )
     print(
-        f"baseline failed (no success or eps off by > 1e-5) in {fails} / {n} cases; "
-        f"median speed-up where it converged: {statistics.median(ratios):.0f}x"
+        f"baseline failed (no success or eps off by > 1e-6) in {fails} / {n} cases; "
+        f"median speed-up where it converged: {statistics.median(ratios):.0f}x "
+        f"(against the exact-gradient variant: {statistics.median(ratios_x):.0f}x)"
     )
 
     print("\n-- 64-height sweeps (h_max -> h_min, warm starts), N = 30")

@@ -9,7 +9,8 @@ One entry point, :func:`solve`, with ``method=``:
   globalises it. In these coordinates the azimuth aliases of the angle form cannot occur, the
   elevation bound (17) holds by construction, and no link direction is singular.
 - ``"slsqp"``: the paper's fmincon-SQP recipe with scipy: link angles (theta_i, phi_i) under
-  bounds (16)-(17), end constraints (18)-(20), exact gradients. The baseline.
+  bounds (16)-(17), end constraints (18)-(20), finite-difference gradients as fmincon uses by
+  default (``options={"jac": "exact"}`` gives it exact gradients). The baseline.
 
 The height constraint (20) is on when ``h_mm`` or ``eps`` is given, off for the maximum
 contraction. The force F = -df*/dh is the multiplier of (20) by the envelope theorem.
@@ -36,7 +37,7 @@ DEFAULT_OPTIONS = {
     "ctol": 1e-10,  # link length residual, relative to L
     "maxiter": 200,
     "curv_tol": 1e-9,  # tangent-space eigenvalue (relative) above which a point is a saddle
-    "eig": True,  # report the tangent-space eigenvalue (costs one eigen-decomposition)
+    "eig": False,  # report the tangent-space eigenvalue (costs one eigen-decomposition)
 }
 
 
@@ -477,22 +478,21 @@ def _slsqp(design: MuscleDesign, p_kpa: float, h_mm: float | None, P0: np.ndarra
     r = design.r_mm
     target = np.array([r * math.cos(a) - r, r * math.sin(a), 0.0 if h_mm is None else h_mm])
     rows = [0, 1] if h_mm is None else [0, 1, 2]  # eq. (20) only at a fixed height
-    cons = {
-        "type": "eq",
-        "fun": lambda z: (end(z) - target)[rows],
-        "jac": lambda z: end_jac(z)[rows],
-    }
+    exact = opts.get("jac", "2-point") == "exact"
+    cons = {"type": "eq", "fun": lambda z: (end(z) - target)[rows]}
+    if exact:
+        cons["jac"] = lambda z: end_jac(z)[rows]
     bounds = [(0.0, a + np.pi)] * n + [(-np.pi / 2, np.pi / 2)] * n
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         res = sopt.minimize(
-            fun,
+            fun if exact else (lambda z: fun(z)[0]),
             z0,
-            jac=True,
+            jac=True if exact else "2-point",
             method="SLSQP",
             bounds=bounds,
             constraints=[cons],
-            options={"maxiter": opts.get("maxiter", 10000) * 50, "ftol": opts.get("ftol", 1e-12)},
+            options={"maxiter": 10000, "ftol": opts.get("ftol", 1e-12 if exact else 1e-10)},
         )
     th, ph = split(res.x)
     return _angles_to_joints(design, th, ph), res, counter["nfev"]
@@ -632,7 +632,7 @@ def solve(
     h = _target_height(design, h_mm, eps)
     opts = dict(DEFAULT_OPTIONS)
     for k, v in (options or {}).items():
-        if k not in DEFAULT_OPTIONS and k != "ftol":
+        if k not in DEFAULT_OPTIONS and k not in ("ftol", "jac", "light_check"):
             warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=2)
         opts[k] = v
     if method == "slsqp":

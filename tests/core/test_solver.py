@@ -86,10 +86,15 @@ def test_answer_independent_of_start_and_tolerance():
 def test_slsqp_baseline_agrees():
     d = preset("table1-a60")
     new = solve(d, 50.0)
-    old = solve(d, 50.0, method="slsqp")
-    assert old.method == "slsqp"
+    old = solve(d, 50.0, method="slsqp", options={"jac": "exact"})
+    assert old.method == "slsqp" and old.success
     assert old.f == pytest.approx(new.f, rel=1e-9)
-    assert old.eps == pytest.approx(new.eps, abs=1e-5)
+    assert old.eps == pytest.approx(new.eps, abs=1e-6)
+    # the paper's recipe (finite-difference gradients), on a coarse chain to stay quick
+    dc = d.with_(n_joints=10)
+    fd = solve(dc, 50.0, eps=0.1, method="slsqp")
+    assert fd.success
+    assert fd.force_n == pytest.approx(solve(dc, 50.0, eps=0.1).force_n, rel=1e-4)
 
 
 def test_non_convergence_is_reported_not_returned_as_answer():
