@@ -8,8 +8,10 @@ Grid and interpolation
   q(p_kpa_max). Nodes are dense at low pressure, where eps_max(p) changes fast.
 - Contraction axis, as fractions of eps_max(p): ``u = sqrt(eps / eps_max(p))``, ``n_eps`` uniform
   nodes u_i = i / n_eps, i = 1..n_eps (so the solver is asked for fractions u_i^2).
-- Force: F grows like eps^-1/2 at eps -> 0, so the table stores ``G = F * sqrt(eps)``, which is
-  smooth (G -> const at eps -> 0, G -> 0 linearly at eps_max) and proportional to p at p -> 0.
+- Force: F grows like eps^-1/2 at eps -> 0, so the table stores ``H = F * sqrt(eps) / p``, which
+  is smooth (H -> const at eps -> 0, H -> 0 linearly at eps_max) and nearly constant in p (exactly
+  so for t = 0 without bending, where F = p g(eps)). Its p = 0 row is extrapolated from the
+  first four solved pressures.
 - Each quantity is a C1 piecewise bicubic (Hermite) in (u, q) with per-cell coefficients
   precomputed at load: spline derivatives for G and V, monotone (PCHIP) derivatives for r_max
   (r_max = max(r, bulge) has a kink where the bulge passes the end radius). eps_max(p) is a cubic
@@ -56,9 +58,9 @@ from .result import ConvergenceError
 FORMAT_VERSION = 1
 
 DEFAULT_P_KPA_MAX = 50.0
-DEFAULT_N_P = 24
-DEFAULT_N_EPS = 32
-DEFAULT_P_SCALE_KPA = 5.0
+DEFAULT_N_P = 16
+DEFAULT_N_EPS = 24
+DEFAULT_P_SCALE_KPA = 1.0
 
 RESOLUTION_KEYS = ("p_kpa_max", "n_p", "n_eps", "p_scale_kpa")
 
@@ -201,7 +203,7 @@ class ForceTable:
       p_nodes_kpa  (n_p + 1,) pressure nodes, p_nodes_kpa[0] = 0
       u_nodes      (n_eps,) contraction nodes u = sqrt(eps / eps_max(p)), i / n_eps
       eps_max_nodes (n_p + 1,) eps_max at the pressure nodes
-      g_nodes      (n_p + 1, n_eps) F sqrt(eps) in N at the nodes
+      g_nodes      (n_p + 1, n_eps) F sqrt(eps) / p in N/kPa at the nodes
       r_max_nodes  (n_p + 1, n_eps) r_max in mm
       volume_nodes (n_p + 1, n_eps) V in mm^3
       joints       (n_p + 1, n_eps, N, 3) fiber joints in mm, or None (build(keep_joints=True))
@@ -247,28 +249,29 @@ class ForceTable:
         set_(self, "_n_q", n_p1 - 1)  # number of pressure cells
         set_(self, "_inv_p0", 1.0 / self.p_scale_kpa)
         set_(self, "_inv_dq", (n_p1 - 1) / math.log1p(self.p_kpa_max / self.p_scale_kpa))
-        set_(self, "_q_top", (n_p1 - 1) * (1.0 + 1e-12))  # p_kpa_max itself, with rounding
         set_(self, "_u2_floor", 1.0 / n_u**2)
         em_c = _cubic_coefficients(self.eps_max_nodes)
         em_c = np.concatenate([em_c, [[em_c[-1].sum(), 0.0, 0.0, 0.0]]])  # row for p = p_kpa_max
         set_(self, "_em_c", em_c[:, None, :])  # (nq + 1, 1, 4)
 
-        def flat(c):
-            """(nq, nu - 1, ..., 4, 4) cells -> (nq + 1) * (nu + 1) flat cells: cell i of row j at
-            j * (nu + 1) + i, i = 1..nu - 1; i = 0 is never used, i = nu (u = 1 exactly) and row
-            j = nq (p = p_kpa_max exactly) hold the edge values as constants in s (resp. t),
-            so that the lookup needs no clamping of the cell indices."""
+        def flat(c, zero_edge=False):
+            """(nq, nu - 1, 4, 4) cells -> ((nq + 1) * (nu + 1), 4, 4) flat cells: cell i of row j
+            at j * (nu + 1) + i, i = 1..nu - 1; i = 0 is never used, i = nu (u = 1, i.e.
+            eps >= eps_max) and row j = nq (p = p_kpa_max exactly) hold the edge values as
+            constants in s (resp. t), so that the lookup needs no clamping of cell indices.
+            ``zero_edge``: the edge u = 1 is exactly 0 (G: F = 0 at and beyond eps_max)."""
             nq, ncell = c.shape[:2]
-            out = np.zeros((nq + 1, ncell + 2) + c.shape[2:])
+            out = np.zeros((nq + 1, ncell + 2, 4, 4))
             out[:nq, 1:-1] = c
-            out[:nq, -1, ..., 0, :] = c[:, -1].sum(axis=-2)  # value at s = 1, as a function of t
-            out[nq, :, ..., :, 0] = out[nq - 1].sum(axis=-1)  # value at t = 1, as a function of s
-            return np.ascontiguousarray(out.reshape((-1,) + c.shape[2:]))
+            if not zero_edge:
+                out[:nq, -1, 0, :] = c[:, -1].sum(axis=1)  # value at s = 1, as a function of t
+            out[nq, :, :, 0] = out[nq - 1].sum(axis=-1)  # value at t = 1, as a function of s
+            return out.reshape(-1, 4, 4)
 
-        cg = _bicubic_coefficients(self.g_nodes)
-        cr = _bicubic_coefficients(self.r_max_nodes, monotone=True)
-        set_(self, "_gr_c", flat(np.stack([cg, cr], axis=2)))  # (cells, 2, 4, 4)
-        set_(self, "_v_c", flat(_bicubic_coefficients(self.volume_nodes)))  # (cells, 4, 4)
+        cg = flat(_bicubic_coefficients(self.g_nodes), zero_edge=True)
+        cr = flat(_bicubic_coefficients(self.r_max_nodes, monotone=True))
+        set_(self, "_gr_c", np.ascontiguousarray(np.stack([cg, cr], axis=1)))  # (cells, 2, 4, 4)
+        set_(self, "_v_c", np.ascontiguousarray(flat(_bicubic_coefficients(self.volume_nodes))))
 
     # ---- resolution ----------------------------------------------------------------------------
     @property
@@ -306,13 +309,14 @@ class ForceTable:
         es = np.add.reduce(e)
         if not -np.inf < es < np.inf:
             raise ValueError("eps must be finite (got NaN or inf)")
-        qn = np.log1p(p * self._inv_p0)
-        qn *= self._inv_dq
-        if not (np.minimum.reduce(qn) >= 0.0 and np.maximum.reduce(qn) <= self._q_top):
+        if not (np.minimum.reduce(p) >= 0.0 and np.maximum.reduce(p) <= self.p_kpa_max):
             bad = p[~((p >= 0.0) & (p <= self.p_kpa_max))][0]
             raise ValueError(
                 f"p_kpa must be in [0, p_kpa_max = {self.p_kpa_max:g}] kPa, got {bad}"
             )
+        qn = np.log1p(p * self._inv_p0)
+        qn *= self._inv_dq
+        np.minimum(qn, self._n_q, out=qn)  # rounding at p_kpa_max
         j = qn.astype(np.intp)  # j = n_q only at p_kpa_max: a padding row
         t = qn - j
         T = np.empty((t.size, 4))
@@ -331,7 +335,7 @@ class ForceTable:
         s = un - i
         j *= self._n_u + 1
         j += i
-        return shape, e, j, s, T, em, ems, u2, un
+        return shape, p, j, s, T, em, ems, u2, un
 
     def lookup(self, eps, p_kpa) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Force, stiffness and bulge at contraction ``eps`` and pressure ``p_kpa`` (kPa).
@@ -343,22 +347,22 @@ class ForceTable:
         p = 0) are in the module docstring. Raises ValueError for NaN/inf eps, p_kpa outside
         [0, p_kpa_max] or shapes that do not broadcast.
         """
-        shape, e, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
+        shape, p, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
         S = s[:, None, None] ** _SP
         S *= _SK
         # (B, 2, 4, 4) @ (B, 1, 4, 1) contracts t; then @ (B, 4, 2) gives value and d/ds in s
         v = (self._gr_c[k] @ T[:, None, :, None])[..., 0] @ S
         g = v[:, 0, 0]
         ec = u2 * ems  # the clamped contraction
-        inv = 1.0 / np.sqrt(ec)
+        inv = np.sqrt(ec)
+        np.divide(p, inv, out=inv)  # p / sqrt(eps): F = p H / sqrt(eps)
         F = g * inv
         dF = v[:, 0, 1] * un
         dF -= g
         dF *= inv
         dF *= 0.5 / ec
-        active = e < em
-        F *= active
-        dF *= active
+        # eps >= eps_max lands in the padding cell u = 1, where H and dH/du are exactly 0;
+        # p = 0 multiplies by 0: no masks needed
         np.maximum(F, 0.0, out=F)
         if shape != F.shape:
             return F.reshape(shape), dF.reshape(shape), v[:, 1, 0].reshape(shape)
@@ -455,14 +459,15 @@ class ForceTable:
         J = np.empty((n_nodes, n_eps, design.n_joints, 3)) if keep_joints else None
         for k, (eps_max, eps, F, rmax, vol, joints) in enumerate(results, start=1):
             em[k] = eps_max
-            G[k] = F * np.sqrt(eps)
+            G[k] = F * np.sqrt(eps) / p_nodes[k]
             G[k, -1] = 0.0  # F = 0 at eps_max by definition
             R[k] = rmax
             V[k] = vol
             if J is not None:
                 J[k] = joints
-        # the p -> 0 limit
-        G[0] = 0.0
+        # the p -> 0 limit: H = F sqrt(eps) / p extrapolated (cubic through the first 4 nodes)
+        G[0] = 4 * G[1] - 6 * G[2] + 4 * G[3] - G[4] if n_p >= 4 else 3 * G[1] - 3 * G[2] + G[3]
+        G[0, -1] = 0.0
         if design.has_rubber or design.has_bending:
             from .energy import volume
 
