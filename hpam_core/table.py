@@ -537,6 +537,7 @@ class ForceTable:
                 np.savez_compressed(f, **arrays)
                 f.flush()
                 os.fsync(f.fileno())
+            os.chmod(tmp, 0o644)  # mkstemp makes 0600; a table is not a secret
             os.replace(tmp, path)
         except BaseException:
             try:

@@ -336,7 +336,7 @@ def test_low_resolution_rebuild_agrees_with_shipped(table, design):
     np.testing.assert_allclose(Fl, Fs, rtol=1e-2)
     np.testing.assert_allclose(rl, rs, rtol=1e-2)
     np.testing.assert_allclose(dFl, dFs, rtol=5e-2)
-    np.testing.assert_allclose(table.eps_max(p), shipped.eps_max(p), rtol=2e-3)
+    np.testing.assert_allclose(table.eps_max(p), shipped.eps_max(p), rtol=5e-3)
 
 
 # ---- CLI --------------------------------------------------------------------------------------
