@@ -83,7 +83,10 @@ def sweep(
     ``fractions``: increasing values in (0, 1] (default: n evenly spaced); a fraction of 1 is the
     maximum contraction itself (F = 0). Raises :class:`ConvergenceError` with the failing
     result if any point does not converge (a sweep never returns an unconverged point).
-    ``progress(i, n)`` is called after each point.
+    ``progress(n, n)`` is called when the sweep is done.
+
+    The maximum contraction is the first zero of F on the branch that starts at the relaxed
+    state (if a free-height solve lands on another branch, the sweep corrects it).
     """
     t0 = time.perf_counter()
     opts = {"eig": False, **(options or {})}
@@ -96,50 +99,72 @@ def sweep(
         return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0)
 
 
-def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0) -> SweepResult:
-    rmax = solve(design, p_kpa, method=method, options=opts)
-    if not rmax.success:
-        raise ConvergenceError(f"maximum-contraction solve failed: {rmax.message}", rmax)
-    eps_max = rmax.eps
-    eps = fr * eps_max
+def _march(design, p_kpa, heights, order, prev, method, opts, results):
+    """Solve the heights in ``order`` with warm starts extrapolated from ``prev``. Returns the
+    index that failed (warm and cold), or None."""
+    for i in order:
+        h = heights[i]
+        x0 = _extrapolate(prev, h)
+        res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
+        if not res.success and x0 is not None:
+            res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
+        if not res.success:
+            return i, res
+        results[i] = res
+        prev[:] = (prev + [(h, res.joints)])[-3:]
+    return None, None
+
+
+def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None) -> SweepResult:
+    retried = rmax is not None
+    if rmax is None:
+        rmax = solve(design, p_kpa, method=method, options=opts)
+        if not rmax.success:
+            raise ConvergenceError(f"maximum-contraction solve failed: {rmax.message}", rmax)
+    eps = fr * rmax.eps
     m = eps.size
-    out = {k: np.empty(m) for k in ("h", "F", "rmax", "V")}
-    nit = np.zeros(m, dtype=int)
-    joints = np.empty((m, design.n_joints, 3)) if keep_joints else None
-    prev: list[tuple[float, np.ndarray]] = []
-    for i, e in enumerate(eps):
-        h = design.h_max_mm * (1.0 - e)
-        if fr[i] == 1.0:
-            res = rmax
-        else:
-            x0 = _extrapolate(prev, h)
-            res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
-            if not res.success and x0 is not None:
-                res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
-            if not res.success:
-                raise ConvergenceError(
-                    f"sweep point eps={e:.6f} (h={h:.4f} mm) failed: {res.message}", res
-                )
-            prev = (prev + [(h, res.joints)])[-3:]
-        out["h"][i], out["F"][i] = res.h_mm, res.force_n
-        out["rmax"][i], out["V"][i] = res.r_max_mm, res.volume_mm3
-        nit[i] = 0 if res is rmax else res.nit
-        if joints is not None:
-            joints[i] = res.joints
-        if progress is not None:
-            progress(i + 1, m)
+    heights = design.h_max_mm * (1.0 - eps)
+    results: list[SolveResult | None] = [rmax if f == 1.0 else None for f in fr]
+    todo = [i for i in range(m) if results[i] is None]
+    # down from h_max as the paper does; if a point near the singular relaxed state fails,
+    # the rest is reached from the other end, up from the maximum contraction
+    bad, res = _march(design, p_kpa, heights, todo, [], method, opts, results)
+    if bad is not None:
+        rest = [i for i in reversed(todo) if results[i] is None]
+        bad, res = _march(
+            design, p_kpa, heights, rest, [(rmax.h_mm, rmax.joints)], method, opts, results
+        )
+        if bad is not None:
+            raise ConvergenceError(
+                f"sweep point eps={eps[bad]:.6f} (h={heights[bad]:.4f} mm) failed from both "
+                f"ends: {res.message}",
+                res,
+            )
+    F = np.array([r.force_n for r in results])
+    neg = np.nonzero(F[:-1] < 0.0)[0] if fr[-1] == 1.0 else np.nonzero(F < 0.0)[0]
+    if neg.size and not retried:
+        # F < 0 before eps_max: the free-height solve found a maximum on another branch. The
+        # muscle contracting from rest stops where F first reaches 0: solve the free height
+        # from the last point before that crossing, and lay the grid again.
+        j = int(neg[0])
+        start = results[j - 1].joints if j > 0 else results[j].joints
+        r2 = solve(design, p_kpa, method=method, x0=start, options=opts)
+        if r2.success and r2.eps < rmax.eps:
+            return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=r2)
+    if progress is not None:
+        progress(m, m)
     return SweepResult(
         design=design,
         p_kpa=float(p_kpa),
         eps=eps,
-        h_mm=out["h"],
-        force_n=out["F"],
-        r_max_mm=out["rmax"],
-        volume_mm3=out["V"],
-        nit=nit,
-        eps_max=eps_max,
+        h_mm=np.array([r.h_mm for r in results]),
+        force_n=F,
+        r_max_mm=np.array([r.r_max_mm for r in results]),
+        volume_mm3=np.array([r.volume_mm3 for r in results]),
+        nit=np.array([0 if r is rmax else r.nit for r in results]),
+        eps_max=rmax.eps,
         max_result=rmax,
-        joints=joints,
+        joints=np.stack([r.joints for r in results]) if keep_joints else None,
         seconds=time.perf_counter() - t0,
     )
 
