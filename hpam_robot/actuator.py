@@ -72,7 +72,8 @@ FieldFn = Callable[[NDArray, NDArray, NDArray, NDArray], NDArray]
 class CurveResolution:
     """Grid on which :class:`MuscleCurves` samples the table.
 
-    n_eps       intervals in eps over [0, eps_hi] (eps_hi: 1.02 x the largest eps_max), >= 16
+    n_eps       about this many intervals in eps over [0, eps_hi] (eps_hi: 1.02 x the largest
+                eps_max; the spacing is adjusted to put eps_floor on a node), >= 16
     n_p         intervals in p over [0, p_kpa_max], >= 2
     eps_floor   contractions below it are clamped to it (regularises F ~ eps^-1/2), in (0, 0.1]
     """
@@ -147,13 +148,18 @@ class MuscleCurves:
         p_nodes = np.linspace(0.0, p_max, res.n_p + 1)
         em = _eps_max_of(table, p_nodes, np.linspace(0.0, 0.6, 601))
         self.eps_max_nodes = em
-        eps_hi = 1.02 * float(np.max(em))
-        if not eps_hi > res.eps_floor:
+        eps_top = 1.02 * float(np.max(em))
+        if not eps_top > res.eps_floor:
             raise ValueError(
-                f"eps_floor = {res.eps_floor} must be below the largest eps_max {eps_hi / 1.02:.4f}"
+                f"eps_floor = {res.eps_floor} must be below the largest eps_max {eps_top / 1.02:.4f}"
             )
+        # uniform spacing with eps_floor on a node, so the clamp is exact
+        k_floor = max(1, round(res.eps_floor / (eps_top / res.n_eps)))
+        de = res.eps_floor / k_floor
+        n_e = math.ceil(eps_top / de)
+        eps_hi = n_e * de
         self.eps_hi = eps_hi
-        e_nodes = np.linspace(0.0, eps_hi, res.n_eps + 1)
+        e_nodes = np.arange(n_e + 1) * de
         self.eps_nodes = e_nodes
         self.p_nodes_kpa = p_nodes
         E, P = np.meshgrid(np.maximum(e_nodes, res.eps_floor), p_nodes)
@@ -189,10 +195,10 @@ class MuscleCurves:
         self.cells = np.ascontiguousarray(cells.reshape((nq + 1) * (ne + 1), 4, V.shape[-1]))
         self.stride = ne + 1
         self._cells_cache: dict[tuple[int, ...], NDArray] = {}
-        self.inv_de = res.n_eps / eps_hi
+        self.inv_de = 1.0 / de
         self.inv_dp = res.n_p / p_max
-        self.x_lo = res.eps_floor * self.inv_de
-        self.x_hi = float(res.n_eps)  # eps >= eps_hi: the last node (F = 0)
+        self.x_lo = float(k_floor)  # eps_floor
+        self.x_hi = float(n_e)  # eps >= eps_hi: the last node (F = 0)
 
     def cells_for(self, columns: tuple[int, ...]) -> NDArray:
         """The cell coefficients with the given field columns (cached; read-only)."""

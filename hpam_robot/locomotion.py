@@ -6,9 +6,11 @@ a :class:`Trajectory`. Speed is measured on the centroid of the lids. Slip compa
 with a no-slip reference built from the muscles' actual strain history: if the waist of every
 anchored muscle (wall force above a threshold) stayed put, the body would move by
 
-    d X_ref = - mean over anchored muscles of d w_a      (w_a: waist position in the body frame)
+    d X_ref = - sum_a N_a d w_a / sum_a N_a      (w_a: waist position in the body frame,
+                                                  N_a: wall normal force of anchored muscle a)
 
-and by d X_ref = 0 while nothing is anchored (a free body does not move its centre). The
+(the anchors' mean weighted by their grip: when anchors disagree, the stronger holds), and the
+centroid stays put while nothing is anchored (a free body does not move its centre). The
 reference advance is the sum of d X_ref plus the change of the centroid in the body frame;
 slip = 1 - advance / reference advance.
 
@@ -158,16 +160,14 @@ def no_slip_advance_m(traj: Trajectory, *, anchor_threshold_n: float = 1.0) -> f
     lid_rel = np.concatenate([np.zeros((L.shape[0], 1)), np.cumsum(L + t_lid, axis=1)], axis=1)
     waist_rel = lid_rel[:, :n] + 0.5 * t_lid + 0.5 * L
     cen_rel = lid_rel.mean(axis=1)
-    anchored = traj.wall_force_n > anchor_threshold_n
-    total = 0.0
-    for i in range(1, L.shape[0]):
-        a = anchored[i] & anchored[i - 1]
-        if a.any():
-            d_origin = -np.mean(waist_rel[i, a] - waist_rel[i - 1, a])
-        else:
-            d_origin = -(cen_rel[i] - cen_rel[i - 1])
-        total += d_origin + (cen_rel[i] - cen_rel[i - 1])
-    return float(total)
+    grip = np.minimum(traj.wall_force_n[1:], traj.wall_force_n[:-1])  # (T-1, n)
+    grip = np.where(grip > anchor_threshold_n, grip, 0.0)
+    dw = np.diff(waist_rel, axis=0)
+    dc = np.diff(cen_rel)
+    wsum = grip.sum(axis=1)
+    anchored = wsum > 0.0
+    d_origin = np.where(anchored, -(grip * dw).sum(axis=1) / np.where(anchored, wsum, 1.0), -dc)
+    return float(np.sum(d_origin + dc))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,31 @@
+"""Shared fixtures of the robot tests: the Table 1 muscle's force table and resampled curves."""
+
+import pytest
+
+from hpam_core import preset
+
+
+@pytest.fixture(scope="session")
+def design():
+    return preset("table1-a60")
+
+
+@pytest.fixture(scope="session")
+def table(design):
+    from hpam_core.table import get_table
+
+    return get_table(design)  # on-disk cache; built once (~30 s) if missing
+
+
+@pytest.fixture(scope="session")
+def curves(table):
+    from hpam_robot.actuator import MuscleCurves
+
+    return MuscleCurves(table)
+
+
+@pytest.fixture(scope="session")
+def worm_curves(table):
+    from hpam_robot.worm import WormConfig, worm_curves
+
+    return worm_curves(table, WormConfig())

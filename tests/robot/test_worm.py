@@ -1,0 +1,79 @@
+"""The worm builder: configuration checks, MJCF round trip, and the physics of the wall pads."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from hpam_robot.worm import MODELS_DIR, Worm, WormConfig, build_spec, wall_force_n, write_mjcf
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("n_muscles", 0), ("n_muscles", 2.5), ("pipe_radius_m", 0.02), ("friction", -0.1),
+     ("lid_mass_kg", 0.0), ("timestep_s", 0.1), ("n_wall_sides", 10), ("spring_preload_n", -1),
+     ("limit_timeconst_s", 1e-5)],
+)
+def test_bad_config_names_the_field(field, value):
+    with pytest.raises(ValueError, match=field):
+        WormConfig(**{field: value})
+
+
+def test_mjcf_loads_with_plain_mujoco(tmp_path):
+    cfg = WormConfig(n_muscles=4)
+    path = write_mjcf(cfg, tmp_path / "worm4.xml")
+    m = mujoco.MjModel.from_xml_path(str(path))
+    ref = build_spec(cfg).compile()
+    assert (m.nq, m.nv, m.nu, m.ntendon, m.neq, m.ngeom) == (
+        ref.nq, ref.nv, ref.nu, ref.ntendon, ref.neq, ref.ngeom)
+    np.testing.assert_allclose(m.tendon_range, ref.tendon_range)
+    np.testing.assert_allclose(m.jnt_stiffness, ref.jnt_stiffness)
+    assert m.opt.timestep == ref.opt.timestep
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d)
+    assert np.all(np.isfinite(d.qpos))
+
+
+def test_shipped_mjcf_is_the_default_builder_output():
+    """models/worm.xml is a snapshot of the default builder: regenerate it with
+    ``python -c "from hpam_robot.worm import write_mjcf; write_mjcf()"`` when the builder changes."""
+    shipped = (MODELS_DIR / "worm.xml").read_text()
+    spec = build_spec(WormConfig())
+    spec.compile()
+    assert spec.to_xml() == shipped
+
+
+@pytest.fixture(scope="module")
+def worm(worm_curves):
+    return Worm(WormConfig(), curves=worm_curves)
+
+
+@pytest.mark.parametrize("p", [20.0, 35.0, 50.0])
+def test_wall_force_is_pressure_times_contact_area(worm, table, p):
+    """A contracted muscle presses the pipe wall with p * A (A from the table's bulge r_max)."""
+    worm.reset()
+    cmd = np.zeros(worm.n)
+    cmd[2] = p
+    worm.bank.set_command(cmd)
+    worm.bank.step(4000)
+    eps = float(worm.bank.eps[2])
+    F, _, r_mm = table.lookup(eps, p)
+    expected = float(wall_force_n(worm.config, eps, p, r_mm * 1e-3))
+    assert r_mm * 1e-3 > worm.config.pipe_radius_m  # the bulge reaches the wall
+    got = worm.wall_force_n()
+    assert got[2] == pytest.approx(expected, rel=0.01)
+    assert np.all(np.delete(got, 2) == 0.0)  # relaxed muscles do not touch the wall
+    # the muscle settles where its force balances the return spring
+    c = worm.config
+    spring = c.spring_preload_n + c.spring_stiffness_n_per_m * eps * c.h_max_m
+    assert float(F) == pytest.approx(spring, rel=0.01)
+
+
+def test_no_wall_force_while_the_bulge_is_inside_the_pipe(worm, table):
+    worm.reset()
+    p = 3.0
+    worm.bank.set_command(np.full(worm.n, p))
+    worm.bank.step(4000)
+    r_mm = table.lookup(worm.bank.eps, p)[2]
+    assert np.all(r_mm * 1e-3 < worm.config.pipe_radius_m)
+    assert np.all(worm.bank.eps > 0.01)  # they did contract
+    assert np.all(worm.wall_force_n() == 0.0)
