@@ -8,6 +8,7 @@ O(step^2) of the answer, so Newton needs two or three iterations).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -46,18 +47,20 @@ class SweepResult:
         return int(self.nit.sum()) + self.max_result.nit
 
 
-def _extrapolate(prev: list[tuple[float, np.ndarray]], h: float) -> np.ndarray | None:
-    """Lagrange extrapolation of the last (up to 3) shapes to height h: the start of the next
-    solve is O(step^k) from its answer with k previous points."""
+def _extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) -> np.ndarray | None:
+    """Lagrange extrapolation of the last (up to 3) shapes to height h, in u = sqrt(eps): the
+    shapes move like sqrt(eps) near the relaxed state and are smooth in u, so the next start is
+    O(step^k) from its answer with k previous points."""
     if not prev:
         return None
-    hs = [p[0] for p in prev]
+    us = [math.sqrt(max(1.0 - hp / h_max, 0.0)) for hp, _ in prev]
+    u = math.sqrt(max(1.0 - h / h_max, 0.0))
     out = np.zeros_like(prev[0][1])
-    for i, (hi, Pi) in enumerate(prev):
+    for i, (ui, (_, Pi)) in enumerate(zip(us, prev)):
         w = 1.0
-        for j, hj in enumerate(hs):
+        for j, uj in enumerate(us):
             if j != i:
-                w *= (h - hj) / (hi - hj)
+                w *= (u - uj) / (ui - uj)
         out += w * Pi
     return out
 
@@ -104,7 +107,7 @@ def _march(design, p_kpa, heights, order, prev, method, opts, results):
     index that failed (warm and cold), or None."""
     for i in order:
         h = heights[i]
-        x0 = _extrapolate(prev, h)
+        x0 = _extrapolate(prev, h, design.h_max_mm)
         res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
         if not res.success and x0 is not None:
             res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
