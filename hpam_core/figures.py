@@ -302,9 +302,10 @@ def plot_prototype(curves, alpha_deg: float, path, fig_no: int) -> Path:
     _plot_curves(ax, curves, "--")
     if alpha_deg == 60.0:
         m = MEASURED_A60_50KPA
-        ax.plot([0.0], [m["initial_force_n"]], "k*", ms=10, label="measured 50 kPa: 184 N")
+        ax.plot([0.0], [m["initial_force_n"]], "k*", ms=10, clip_on=False,
+                label="measured 50 kPa: 184 N (initial force)")
         ax.plot([100 * m["eps_max"]], [0.0], "kX", ms=9, clip_on=False,
-                label="measured 50 kPa: 15.1 %")
+                label="measured 50 kPa: 15.1 % (max contraction)")
     ax.set_xlabel(r"contraction ratio $\epsilon$ (%)")
     ax.set_ylabel("contraction force F (N)")
     ax.set_xlim(0, None)
