@@ -6,7 +6,7 @@ Units: mm, N, MPa inside the model; pressures at the API surface in kPa (``p_kpa
 from .design import PRESETS, MuscleDesign, OgdenMaterial, paper_design, preset
 from .result import ConvergenceError, SolveResult
 from .solver import METHODS, solve, solve_or_raise
-from .sweep import SweepResult, sweep, sweep_pressures
+from .sweep import SweepResult, max_contraction, sweep, sweep_pressures
 
 __version__ = "0.1.0"
 
@@ -19,6 +19,7 @@ __all__ = [
     "SolveResult",
     "SweepResult",
     "paper_design",
+    "max_contraction",
     "preset",
     "solve",
     "solve_or_raise",

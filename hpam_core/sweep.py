@@ -102,6 +102,40 @@ def sweep(
         return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0)
 
 
+def max_contraction(
+    design: MuscleDesign, p_kpa: float, *, method: str = "newton", options: dict | None = None
+) -> SolveResult:
+    """The maximum contraction (free height), robustly: a cold free-height solve, and if that
+    fails, a continuation from rest: fixed heights at growing eps (steps of 0.03 in sqrt(eps),
+    warm-started) until F <= 0, then the free-height solve from the last point with F > 0.
+    Raises ConvergenceError if both fail."""
+    res = solve(design, p_kpa, method=method, options=options)
+    if res.success:
+        return res
+    prev: list[tuple[float, np.ndarray]] = []
+    last = None
+    for k in range(1, 40):
+        e = (0.03 * k) ** 2
+        if e >= 0.99:
+            break
+        h = design.h_max_mm * (1.0 - e)
+        r = solve(design, p_kpa, h, method=method, options=options,
+                  x0=_extrapolate(prev, h, design.h_max_mm))
+        if not r.success:
+            break
+        if r.force_n <= 0.0:
+            break
+        last = r
+        prev = (prev + [(h, r.joints)])[-3:]
+    if last is not None:
+        r2 = solve(design, p_kpa, method=method, options=options, x0=last.joints)
+        if r2.success:
+            return r2
+    raise ConvergenceError(
+        f"maximum-contraction solve failed (cold and by continuation): {res.message}", res
+    )
+
+
 def _march(design, p_kpa, heights, order, prev, method, opts, results):
     """Solve the heights in ``order`` with warm starts extrapolated from ``prev``. Returns the
     index that failed (warm and cold), or None."""
@@ -121,9 +155,7 @@ def _march(design, p_kpa, heights, order, prev, method, opts, results):
 def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None) -> SweepResult:
     retried = rmax is not None
     if rmax is None:
-        rmax = solve(design, p_kpa, method=method, options=opts)
-        if not rmax.success:
-            raise ConvergenceError(f"maximum-contraction solve failed: {rmax.message}", rmax)
+        rmax = max_contraction(design, p_kpa, method=method, options=opts)
     eps = fr * rmax.eps
     m = eps.size
     heights = design.h_max_mm * (1.0 - eps)
