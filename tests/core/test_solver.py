@@ -128,3 +128,17 @@ def test_bad_input(kw, needle):
 def test_unknown_option_warns():
     with pytest.warns(UserWarning, match="unknown solver option 'tolerance'"):
         solve(preset("table1-a60"), 50.0, eps=0.1, options={"tolerance": 1})
+
+
+def test_symmetry_is_not_imposed_saddle_is_left():
+    # alpha = 0 with bending: the mirror-symmetric shape has a vertical middle link where the
+    # elevation has a (smoothed) kink, and is a saddle of f; the solver must step off it to a
+    # certified, mirror-asymmetric maximum
+    d = paper_design(2.0, 0.0, t_mm=1.0)
+    r = solve(d, 50.0, eps=0.012869, options={"eig": True})
+    assert r.success and r.second_order and r.tangent_max_eig < 0
+    P = r.joints
+    rad = np.hypot(P[:, 0], P[:, 1])
+    assert np.max(np.abs(rad - rad[::-1])) > 1e-4  # not mirror-symmetric about mid-height
+    mid = np.diff(P, axis=0)[(d.n_joints - 1) // 2]
+    assert abs(mid[0]) > 1e-3 * d.link_mm  # the middle link is tilted off vertical
