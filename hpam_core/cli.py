@@ -7,7 +7,12 @@ import importlib
 import sys
 
 # each module defines add_parser(subparsers) and sets a ``func`` default on its parser
-COMMANDS = ("hpam_core.commands.solve", "hpam_core.commands.table", "hpam_core.commands.plot")
+COMMANDS = (
+    "hpam_core.commands.solve",
+    "hpam_core.commands.table",
+    "hpam_core.commands.plot",
+    "hpam_core.commands.replay",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,6 +18,11 @@ def add_parser(sub) -> None:
     add_design_arguments(p)
     p.add_argument("--p-kpa", type=float, default=50.0, help="gauge pressure (kPa)")
     p.add_argument("--method", choices=METHODS, default="newton")
+    p.add_argument(
+        "--rrd", metavar="FILE", help="also record the deformation, relaxed to max contraction "
+        "(one frame per height) to a Rerun .rrd file"
+    )
+    p.add_argument("--frames", type=int, default=40, help="heights recorded with --rrd")
     p.set_defaults(func=run)
 
 
@@ -46,4 +51,11 @@ def run(args: argparse.Namespace) -> int:
         )
     )
     print(f"({s.total_iterations} Newton iterations, {1e3 * s.seconds:.1f} ms)")
+    if args.rrd:
+        from ..recording import record_sweep
+
+        if args.frames < 2:
+            raise ValueError(f"--frames must be >= 2, got {args.frames}")
+        rs = sweep(d, args.p_kpa, args.frames, keep_joints=True, method=args.method)
+        print(f"recording written: {record_sweep(rs, args.rrd)} ({args.frames + 1} frames)")
     return 0

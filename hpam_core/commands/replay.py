@@ -1,0 +1,36 @@
+"""``hpam replay FILE``: open a recording in the Rerun viewer shipped with rerun-sdk."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("replay", help="open an .rrd recording in the Rerun viewer")
+    p.add_argument("file", help="recording (.rrd)")
+    p.set_defaults(func=run)
+
+
+def has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")) or (
+        sys.platform in ("darwin", "win32")
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    path = Path(args.file)
+    if not path.is_file():
+        raise ValueError(f"file {str(path)!r} does not exist")
+    cmd = [sys.executable, "-m", "rerun", str(path)]
+    if not has_display():
+        print(
+            f"no display here (DISPLAY/WAYLAND_DISPLAY unset). On a machine with a screen run:\n"
+            f"  rerun {path}        (the viewer ships with: pip install rerun-sdk)\n"
+            f"or serve it to a browser from here with:\n  {' '.join(cmd)} --web-viewer"
+        )
+        return 0
+    return subprocess.call(cmd)

@@ -1,0 +1,64 @@
+"""Drawing geometry of one muscle from its fiber's joints: the rubber surface and the braid.
+
+Pure functions of joint positions ``joints`` (N, 3) in mm (one fiber from (r, 0, 0) to the top
+lid). The shell is axisymmetric: the surface is the fiber's meridian (r_i, z_i) revolved about z;
+the braid is the fiber repeated around the axis in both handednesses (the mirror image y -> -y
+winds the other way).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+
+@functools.lru_cache(maxsize=32)
+def _mesh_topology(n_rings: int, n_around: int) -> np.ndarray:
+    """Triangle indices (2 (n_rings - 1) n_around, 3) of a tube of rings of n_around vertices."""
+    i = np.arange(n_rings - 1)[:, None]
+    j = np.arange(n_around)[None, :]
+    a = i * n_around + j
+    b = i * n_around + (j + 1) % n_around
+    c = a + n_around
+    d = b + n_around
+    tris = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)], axis=1)
+    out = tris.reshape(-1, 3).astype(np.uint32)
+    out.setflags(write=False)
+    return out
+
+
+def surface_mesh(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """The rubber surface: vertices (N * n_around, 3) in mm and triangles (T, 3) (uint32)."""
+    joints = np.asarray(joints, dtype=float)
+    if joints.ndim != 2 or joints.shape[1] != 3:
+        raise ValueError(f"joints must have shape (N, 3), got {joints.shape}")
+    if n_around < 3:
+        raise ValueError(f"n_around must be >= 3, got {n_around}")
+    r = np.hypot(joints[:, 0], joints[:, 1])
+    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
+    verts = np.empty((joints.shape[0], n_around, 3))
+    verts[..., 0] = r[:, None] * np.cos(t)
+    verts[..., 1] = r[:, None] * np.sin(t)
+    verts[..., 2] = joints[:, 2:3]
+    return verts.reshape(-1, 3), _mesh_topology(joints.shape[0], n_around)
+
+
+def fiber_strips(joints: np.ndarray, n_fibers: int) -> np.ndarray:
+    """All fibers of the braid as polylines (n_fibers, N, 3) in mm: n_fibers // 2 copies of the
+    fiber evenly around the axis and as many of its mirror image (the other braid direction)."""
+    joints = np.asarray(joints, dtype=float)
+    if joints.ndim != 2 or joints.shape[1] != 3:
+        raise ValueError(f"joints must have shape (N, 3), got {joints.shape}")
+    if n_fibers < 2 or n_fibers % 2:
+        raise ValueError(f"n_fibers must be an even number >= 2, got {n_fibers}")
+    half = n_fibers // 2
+    t = 2.0 * np.pi * np.arange(half) / half
+    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+    out = np.empty((n_fibers, joints.shape[0], 3))
+    for k, sign in enumerate((1.0, -1.0)):
+        x, y = joints[:, 0][None], sign * joints[:, 1][None]
+        out[k * half : (k + 1) * half, :, 0] = c * x - s * y
+        out[k * half : (k + 1) * half, :, 1] = s * x + c * y
+        out[k * half : (k + 1) * half, :, 2] = joints[:, 2][None]
+    return out

@@ -1,0 +1,87 @@
+"""Rerun recordings of one muscle's deformation (the paper's Fig. 8 as an animation).
+
+A recording is written to a temporary file beside the target and renamed when complete, so an
+interrupted run never leaves a half-written ``.rrd``. Rerun is imported here only, and only
+when a recording is asked for.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .geometry import fiber_strips, surface_mesh
+from .sweep import SweepResult
+
+
+@contextlib.contextmanager
+def atomic_recording(path: str | os.PathLike, application_id: str = "hpam"):
+    """Yield a RecordingStream that saves to a temporary file, renamed to ``path`` on success."""
+    import rerun as rr
+
+    path = Path(path)
+    if path.suffix != ".rrd":
+        raise ValueError(f"recording path must end in .rrd, got {str(path)!r}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    rec = rr.RecordingStream(application_id)
+    try:
+        rec.save(tmp)
+        yield rec
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            rec.disconnect()
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def log_muscle(rec, entity: str, joints: np.ndarray, n_fibers: int, *, n_around: int = 48,
+               scale: float = 1.0) -> None:
+    """Log one muscle's surface (Mesh3D) and braid (LineStrips3D) under ``entity``.
+
+    ``scale`` converts mm to the recording's unit (1e-3 for metres)."""
+    import rerun as rr
+
+    verts, tris = surface_mesh(joints, n_around)
+    rec.log(
+        f"{entity}/surface",
+        rr.Mesh3D(vertex_positions=verts * scale, triangle_indices=tris,
+                  albedo_factor=[0.85, 0.55, 0.35, 0.55]),
+    )
+    if n_fibers >= 2:
+        strips = fiber_strips(joints, n_fibers - n_fibers % 2) * scale
+        rec.log(f"{entity}/fibers", rr.LineStrips3D(strips, radii=0.15 * scale,
+                                                    colors=[60, 60, 70]))
+
+
+def record_sweep(s: SweepResult, path: str | os.PathLike) -> Path:
+    """Write a recording of a sweep kept with ``keep_joints=True``: one frame per height on the
+    ``frame`` timeline (relaxed first, then decreasing height), the muscle's surface and braid,
+    and eps, force (N), r_max (mm) and volume (cm^3) as plots. Returns the path."""
+    import rerun as rr
+
+    if s.joints is None:
+        raise ValueError("record_sweep needs a sweep run with keep_joints=True")
+    d = s.design
+    frames = [(0.0, 0.0, d.r_mm, float("nan"), d.relaxed_joints())]
+    frames += list(zip(s.eps, s.force_n, s.r_max_mm, s.volume_mm3, s.joints))
+    with atomic_recording(path) as rec:
+        rec.log("muscle", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for i, (e, F, rm, V, P) in enumerate(frames):
+            rec.set_time("frame", sequence=i)
+            log_muscle(rec, "muscle", P, d.n_fibers)
+            rec.log("plots/eps", rr.Scalars(float(e)))
+            if i:
+                rec.log("plots/force_n", rr.Scalars(float(F)))
+                rec.log("plots/volume_cm3", rr.Scalars(float(V) / 1e3))
+            rec.log("plots/r_max_mm", rr.Scalars(float(rm)))
+    return Path(path)
