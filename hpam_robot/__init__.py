@@ -1,1 +1,29 @@
-"""MuJoCo robots driven by h-PAM force tables."""
+"""MuJoCo robots driven by h-PAM force tables.
+
+Layers, one way: force table (hpam_core.table) -> :mod:`.actuator` (muscle bank on tendons) ->
+scene builders (:mod:`.worm`, :mod:`.rigs`) -> controllers (:mod:`.gait`) and runs
+(:mod:`.locomotion`). Units: SI inside MuJoCo, mm/N/kPa in the tables; :mod:`.units` converts.
+"""
+
+from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from .gait import TravellingWave
+from .locomotion import GaitSummary, Trajectory, simulate, summarize
+from .worm import Worm, WormConfig, build_spec, worm_curves, write_mjcf
+
+__all__ = [
+    "AuxOutput",
+    "CurveResolution",
+    "ForceLookup",
+    "GaitSummary",
+    "MuscleBank",
+    "MuscleCurves",
+    "Trajectory",
+    "TravellingWave",
+    "Worm",
+    "WormConfig",
+    "build_spec",
+    "simulate",
+    "summarize",
+    "worm_curves",
+    "write_mjcf",
+]

@@ -127,7 +127,9 @@ class MuscleCurves:
         h_max_mm: float | None = None,
     ) -> None:
         if not callable(getattr(table, "lookup", None)):
-            raise ValueError(f"table must have a lookup(eps, p_kpa) method, got {type(table)}")
+            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+                f"table must have a lookup(eps, p_kpa) method, got {type(table)}"
+            )
         design = getattr(table, "design", None)
         if h_max_mm is None:
             if design is None:
@@ -241,7 +243,7 @@ class MuscleCurves:
         """Largest |dF/dL| (N/m) the bank can apply at pressure p (default p_kpa_max): the slope
         at eps_floor or the steepest secant of the sampled curve, whichever is larger."""
         p = self.p_kpa_max if p_kpa is None else float(p_kpa)
-        j = int(round(p * self.inv_dp))
+        j = round(p * self.inv_dp)
         F = self.force_nodes[j]
         sec = np.abs(np.diff(F)) * self.inv_de
         i0 = int(np.ceil(self.x_lo))

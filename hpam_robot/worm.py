@@ -62,9 +62,8 @@ MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
 
 def _check(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False):
-    if integer:
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-            raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    if integer and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -128,7 +127,9 @@ class WormConfig:
 
     def __post_init__(self) -> None:
         if not isinstance(self.design, MuscleDesign):
-            raise ValueError(f"design must be a MuscleDesign, got {type(self.design).__name__}")
+            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+                f"design must be a MuscleDesign, got {type(self.design).__name__}"
+            )
         r = units.mm_to_m(self.design.r_mm)
         h = units.mm_to_m(self.design.h_max_mm)
         _check("n_muscles", self.n_muscles, 1, 32, integer=True)
@@ -229,9 +230,9 @@ def pad_target_curve(config: WormConfig):
 
 
 def worm_curves(table: ForceLookup, config: WormConfig,
-                resolution: CurveResolution = CurveResolution()) -> MuscleCurves:
+                resolution: CurveResolution | None = None) -> MuscleCurves:
     """The resampled curves a worm's bank needs: muscle force, r_max and the pad target."""
-    return MuscleCurves(table, resolution=resolution,
+    return MuscleCurves(table, resolution=resolution or CurveResolution(),
                         extra={"pad_target_m": pad_target_curve(config)},
                         h_max_mm=config.design.h_max_mm)
 

@@ -16,7 +16,7 @@ def _energy_bound_j(worm):
 
 def run_random(worm, n_steps, rng, *, control_steps=100, bang_bang=False):
     """Random commands every ``control_steps`` physics steps; returns the worst figures."""
-    m, d, bank = worm.model, worm.data, worm.bank
+    d, bank = worm.data, worm.bank
     h = worm.config.h_max_m
     pmax = bank.curves.p_kpa_max
     worst_len = 0.0
