@@ -63,6 +63,7 @@ def errors(table: ForceTable, ref: np.ndarray) -> dict:
     mid = fr <= 0.9
     tail = ~mid
     return {
+        "F_abs": float(np.max(np.abs(Ft[mid] - F[mid]))),
         "em": float(np.max(np.abs(table.eps_max(p) / em - 1.0))),
         "F_mid": float(np.max(np.abs(Ft[mid] / F[mid] - 1.0))),
         "F_tail": float(np.max(np.abs(Ft[tail] - np.maximum(F[tail], 0.0)) / Fh[tail])),
@@ -72,19 +73,27 @@ def errors(table: ForceTable, ref: np.ndarray) -> dict:
     }
 
 
-def lookup_cost(table: ForceTable, batch: int = 16, reps: int = 20000) -> float:
+def _timeit(fn, number: int = 1000, repeat: int = 100) -> tuple[float, float]:
+    """(min, median) seconds per call over ``repeat`` short runs (short runs catch the quiet
+    moments of a shared machine; the median says what a busy one gives)."""
+    for _ in range(number // 4):
+        fn()
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        ts.append((time.perf_counter() - t0) / number)
+    return float(np.min(ts)), float(np.median(ts))
+
+
+def lookup_cost(table: ForceTable, batch: int = 16) -> tuple[float, float]:
+    """(min, median) seconds per muscle of lookup for a batch of ``batch`` muscles."""
     rng = np.random.default_rng(1)
     p = rng.uniform(0.0, table.p_kpa_max, batch)
-    eps = rng.uniform(0.0, 1.0, batch) * table.eps_max(p)
-    for _ in range(200):
-        table.lookup(eps, p)
-    best = np.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for _ in range(reps // 5):
-            table.lookup(eps, p)
-        best = min(best, (time.perf_counter() - t0) / (reps // 5))
-    return best / batch
+    eps = rng.uniform(-0.01, 1.1, batch) * table.eps_max(p)
+    tmin, tmed = _timeit(lambda: table.lookup(eps, p))
+    return tmin / batch, tmed / batch
 
 
 def main() -> int:
@@ -134,22 +143,39 @@ def main() -> int:
         default = " *" if (n_p, n_eps) == (DEFAULT_N_P, DEFAULT_N_EPS) else ""
         rows.append([f"{n_p}x{n_eps}{default}", min(times), 100 * ew["F_mid"], 100 * ew["F_tail"],
                      100 * ew["r_mid"], 100 * ew["r_tail"], 100 * ew["V"], 100 * ew["em"],
-                     100 * el["F_mid"], 100 * el["F_tail"], 100 * el["r_mid"]])
+                     100 * el["F_mid"], el["F_abs"], 100 * el["F_tail"], 100 * el["r_mid"]])
     print("\naccuracy (max errors in %) vs resolution (n_p pressures x n_eps contractions; "
           "* = default) and build time (best of 2, s)")
     print("targets: F_mid <= 0.5 (relative, [0.02, 0.9] eps_max), F_tail <= 0.5 (of F(0.5 eps_max),"
-          " [0.9, 1] eps_max), r_max the same; low = p in [0.1, 1] kPa")
+          " [0.9, 1] eps_max), r_max the same; low = p in [0.1, 1] kPa (low_F_absN: max |error| in N)")
     print(format_table(["grid", "build_s", "F_mid", "F_tail", "r_mid", "r_tail", "V", "eps_max",
-                        "low_F_mid", "low_F_tail", "low_r_mid"], rows))
+                        "low_F_mid", "low_F_absN", "low_F_tail", "low_r_mid"], rows))
+
+    print("\ndefault build (n_p x n_eps = "
+          f"{DEFAULT_N_P} x {DEFAULT_N_EPS}, {os.cpu_count()} worker processes), best of 2:")
+    rows = []
+    for name in ("table1-a60", "table1-a90", "table1-a120"):
+        times = []
+        for _ in range(2):
+            t1 = time.perf_counter()
+            ForceTable.build(preset(name))
+            times.append(time.perf_counter() - t1)
+        rows.append([name, min(times), max(times)])
+    print(format_table(["preset", "best_s", "worst_s"], rows))
 
     tab = ForceTable.build(d)
-    us = lookup_cost(tab) * 1e6
-    print(f"\nlookup (F, dF/deps, r_max) for a batch of 16 muscles: {us:.2f} us per muscle "
-          f"({16 * us:.1f} us per call); target <= 2 us per muscle")
-    t1 = time.perf_counter()
-    for _ in range(2000):
-        tab.volume_mm3(np.full(16, 0.1), np.full(16, 20.0))
-    print(f"volume_mm3, batch of 16: {(time.perf_counter() - t1) / 2000 / 16 * 1e6:.2f} us per muscle")
+    a, b = np.random.rand(16), np.random.rand(16)
+    op_min, op_med = _timeit(lambda: a + b)
+    lmin, lmed = lookup_cost(tab)
+    print(f"\nlookup (F, dF/deps, r_max together) for a batch of 16 muscles: "
+          f"{lmin * 1e6:.2f} us per muscle at best, {lmed * 1e6:.2f} median "
+          f"({16 * lmin * 1e6:.1f} / {16 * lmed * 1e6:.1f} us per call); target <= 2 us per muscle")
+    print(f"  (machine speed: one 16-element numpy add costs {op_min * 1e6:.2f} us at best, "
+          f"{op_med * 1e6:.2f} median; load average {os.getloadavg()[0]:.1f})")
+    e16, p16 = np.full(16, 0.1), np.full(16, 20.0)
+    vmin, vmed = _timeit(lambda: tab.volume_mm3(e16, p16))
+    print(f"volume_mm3, batch of 16: {vmin / 16 * 1e6:.2f} us per muscle at best, "
+          f"{vmed / 16 * 1e6:.2f} median")
     return 0
 
 

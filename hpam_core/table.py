@@ -58,8 +58,8 @@ from .result import ConvergenceError
 FORMAT_VERSION = 1
 
 DEFAULT_P_KPA_MAX = 50.0
-DEFAULT_N_P = 16
-DEFAULT_N_EPS = 24
+DEFAULT_N_P = 24
+DEFAULT_N_EPS = 32
 DEFAULT_P_SCALE_KPA = 1.0
 
 RESOLUTION_KEYS = ("p_kpa_max", "n_p", "n_eps", "p_scale_kpa")
@@ -249,10 +249,10 @@ class ForceTable:
         set_(self, "_n_q", n_p1 - 1)  # number of pressure cells
         set_(self, "_inv_p0", 1.0 / self.p_scale_kpa)
         set_(self, "_inv_dq", (n_p1 - 1) / math.log1p(self.p_kpa_max / self.p_scale_kpa))
-        set_(self, "_u2_floor", 1.0 / n_u**2)
+        set_(self, "_nu2", float(n_u**2))
         em_c = _cubic_coefficients(self.eps_max_nodes)
         em_c = np.concatenate([em_c, [[em_c[-1].sum(), 0.0, 0.0, 0.0]]])  # row for p = p_kpa_max
-        set_(self, "_em_c", em_c[:, None, :])  # (nq + 1, 1, 4)
+        set_(self, "_emn_c", em_c[:, None, :] / n_u**2)  # (nq + 1, 1, 4), eps_max / n_eps^2
 
         def flat(c, zero_edge=False):
             """(nq, nu - 1, 4, 4) cells -> ((nq + 1) * (nu + 1), 4, 4) flat cells: cell i of row j
@@ -316,26 +316,24 @@ class ForceTable:
             )
         qn = np.log1p(p * self._inv_p0)
         qn *= self._inv_dq
-        np.minimum(qn, self._n_q, out=qn)  # rounding at p_kpa_max
-        j = qn.astype(np.intp)  # j = n_q only at p_kpa_max: a padding row
+        j = qn.astype(np.intp)  # j = n_q only at p_kpa_max (or just below): a padding row
         t = qn - j
         T = np.empty((t.size, 4))
         T[:, 0] = 1.0
         T[:, 1] = t
         np.multiply(t, t, out=T[:, 2])
         np.multiply(T[:, 2], t, out=T[:, 3])
-        em = (self._em_c[j] @ T[:, :, None]).reshape(t.shape)
-        ems = np.maximum(em, 1e-12)
-        u2 = e / ems  # (eps / eps_max), clamped to [1 / n_eps^2, 1]
-        np.maximum(u2, self._u2_floor, out=u2)
-        np.minimum(u2, 1.0, out=u2)
-        un = np.sqrt(u2)
-        un *= self._n_u
+        emn = (self._emn_c[j] @ T[:, :, None]).reshape(t.shape)  # eps_max / n_eps^2
+        ems = np.maximum(emn, 1e-16)
+        u2 = e / ems  # (n_eps u)^2 = n_eps^2 eps / eps_max, clamped to [1, n_eps^2]
+        np.maximum(u2, 1.0, out=u2)
+        np.minimum(u2, self._nu2, out=u2)
+        un = np.sqrt(u2)  # n_eps u
         i = un.astype(np.intp)  # cell [u_i, u_i+1] (i = n_eps: u = 1, a padding cell)
         s = un - i
         j *= self._n_u + 1
         j += i
-        return shape, p, j, s, T, em, ems, u2, un
+        return shape, p, j, s, T, emn, ems, u2, un
 
     def lookup(self, eps, p_kpa) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Force, stiffness and bulge at contraction ``eps`` and pressure ``p_kpa`` (kPa).
@@ -366,7 +364,7 @@ class ForceTable:
         np.maximum(F, 0.0, out=F)
         if shape != F.shape:
             return F.reshape(shape), dF.reshape(shape), v[:, 1, 0].reshape(shape)
-        return F, dF, v[:, 1, 0].copy()
+        return F, dF, v[:, 1, 0]
 
     def force_n(self, eps, p_kpa) -> np.ndarray:
         """F in N only (see :meth:`lookup`)."""
@@ -381,8 +379,8 @@ class ForceTable:
     def eps_max(self, p_kpa) -> np.ndarray:
         """Maximum contraction eps_max(p) (dimensionless) for p_kpa in [0, p_kpa_max], same shape."""
         p = _as_float_array("p_kpa", p_kpa)
-        shape, e, k, s, T, em, ems, u2, un = self._locate(np.zeros(p.shape), p)
-        return em.reshape(shape)
+        shape, e, k, s, T, emn, ems, u2, un = self._locate(np.zeros(p.shape), p)
+        return emn.reshape(shape) * self._nu2
 
     def eps_floor(self, p_kpa) -> np.ndarray:
         """The smallest tabulated contraction eps_max(p) / n_eps^2: lookups below it are clamped."""
