@@ -53,7 +53,8 @@ def random_run(worm: Worm, n_steps: int, rng: np.random.Generator, control_steps
 
 
 def timestep_study(table, quick: bool) -> None:
-    print("\n== Timestep study (default worm; limit/contact time constant = 2 dt)")
+    print("\n== Timestep study (default worm; constraint time constant max(2e-4 s, 2 dt): the same"
+          " model for dt <= 1e-4 s)")
     cv = worm_curves(table, WormConfig())
     k = cv.max_stiffness_n_per_m()
     m_lid = WormConfig().lid_mass_kg

@@ -56,7 +56,12 @@ from . import units
 from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
 DEFAULT_TIMESTEP_S = 1e-4
-"""Chosen from the timestep study in benchmarks/bench_worm.py."""
+"""Chosen from the timestep study in benchmarks/bench_worm.py: runs converge (advance within
+0.3 % of dt = 2.5e-5 s at a fixed constraint time constant), random and bang-bang commands stay
+stable up to 5e-4 s with the default valve, and 1e-4 s keeps the steepest muscle stiffness
+(|dF/dL| ~ 7e5 N/m at eps_floor, 50 kPa) near the explicit limit even with an ideal valve."""
+DEFAULT_LIMIT_TIMECONST_S = 2e-4
+"""solref time constant of fiber limits, contacts and equalities (= 2 x DEFAULT_TIMESTEP_S)."""
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
@@ -98,7 +103,10 @@ class WormConfig:
     wall_thickness_m        thickness of the wall boxes, in (0, 0.1]
     timestep_s              physics timestep, in (0, 0.01]
     limit_timeconst_s       solref time constant of tendon limits, contacts and equalities; 0 means
-                            2 * timestep (the stiffest MuJoCo allows); else in [2 timestep, 1]
+                            max(DEFAULT_LIMIT_TIMECONST_S, 2 * timestep) (2 timestep is the
+                            stiffest MuJoCo allows; a fixed value keeps the constraints, and so
+                            the model, the same when only the timestep changes); else in
+                            [2 timestep, 1]
     gravity                 (3,) m/s^2
     """
 
@@ -193,8 +201,13 @@ class WormConfig:
         return self.n_muscles * self.pitch_m + self.lid_thickness_m
 
     @property
+    def pipe_x_range_m(self) -> tuple[float, float]:
+        """World x of the pipe's two ends (m); the tail lid starts at x = 0."""
+        return (-self.pipe_behind_m, self.body_length_m + self.pipe_ahead_m)
+
+    @property
     def solref_timeconst_s(self) -> float:
-        return self.limit_timeconst_s or 2.0 * self.timestep_s
+        return self.limit_timeconst_s or max(DEFAULT_LIMIT_TIMECONST_S, 2.0 * self.timestep_s)
 
 
 _SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
@@ -255,8 +268,7 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
     world = spec.worldbody
     world.add_light(pos=[0.1, 0, 0.6], dir=[0, 0, -1])
     # --- pipe ---------------------------------------------------------------------------------
-    x0 = -c.pipe_behind_m
-    x1 = c.body_length_m + c.pipe_ahead_m
+    x0, x1 = c.pipe_x_range_m
     n_rings = max(1, math.ceil((x1 - x0) / c.pipe_segment_m))
     seg = (x1 - x0) / n_rings
     R, wt = c.pipe_radius_m, c.wall_thickness_m
@@ -494,6 +506,7 @@ class Worm:
 
 
 __all__ = [
+    "DEFAULT_LIMIT_TIMECONST_S",
     "DEFAULT_TIMESTEP_S",
     "MODELS_DIR",
     "Worm",
