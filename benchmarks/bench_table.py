@@ -145,7 +145,7 @@ def main() -> int:
                      100 * ew["r_mid"], 100 * ew["r_tail"], 100 * ew["V"], 100 * ew["em"],
                      100 * el["F_mid"], el["F_abs"], 100 * el["F_tail"], 100 * el["r_mid"]])
     print("\naccuracy (max errors in %) vs resolution (n_p pressures x n_eps contractions; "
-          "* = default) and build time (best of 2, s)")
+          f"* = default) and build time (best of {args.repeats}, s)")
     print("targets: F_mid <= 0.5 (relative, [0.02, 0.9] eps_max), F_tail <= 0.5 (of F(0.5 eps_max),"
           " [0.9, 1] eps_max), r_max the same; low = p in [0.1, 1] kPa (low_F_absN: max |error| in N)")
     print(format_table(["grid", "build_s", "F_mid", "F_tail", "r_mid", "r_tail", "V", "eps_max",

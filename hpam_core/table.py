@@ -58,9 +58,9 @@ from .result import ConvergenceError
 FORMAT_VERSION = 1
 
 DEFAULT_P_KPA_MAX = 50.0
-DEFAULT_N_P = 24
+DEFAULT_N_P = 20
 DEFAULT_N_EPS = 32
-DEFAULT_P_SCALE_KPA = 1.0
+DEFAULT_P_SCALE_KPA = 0.5
 
 RESOLUTION_KEYS = ("p_kpa_max", "n_p", "n_eps", "p_scale_kpa")
 
