@@ -100,8 +100,8 @@ def timestep_study(table, quick: bool) -> None:
     if good:
         best = max(r[0] for r in good)
         print(f"largest stable dt within 2 % of the finest run's advance: {best:.1e} s; "
-              f"default DEFAULT_TIMESTEP_S = {DEFAULT_TIMESTEP_S:.1e} s (a factor-2 margin "
-              f"below it where possible)")
+              f"default DEFAULT_TIMESTEP_S = {DEFAULT_TIMESTEP_S:.1e} s (a margin below it: "
+              f"the explicit bound of the steepest curve above, and ideal-valve snaps)")
 
 
 def steps_per_second(table, quick: bool) -> None:

@@ -1,0 +1,176 @@
+"""What the hpam environments share: argument checks, the process-wide table cache, rendering.
+
+The table cache is the only global state of :mod:`hpam_robot.envs`. A force table
+(:class:`hpam_core.table.ForceTable`) is keyed by the muscle design's hash and the table resolution;
+it is loaded (shipped table or on-disk cache, see :func:`hpam_core.table.get_table`) or built once
+per process and then shared, read-only, by every environment of that process. Other processes
+(``AsyncVectorEnv`` workers, parallel runs) share it through the on-disk cache: only the first
+process to need a table that is not shipped builds it.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Mapping
+
+import numpy as np
+
+from hpam_core import MuscleDesign, preset
+
+_LOCK = threading.Lock()
+_TABLES: dict[tuple, object] = {}
+_CURVES: dict[tuple, object] = {}
+
+
+def resolve_design(design) -> MuscleDesign:
+    """A :class:`MuscleDesign` from a design or the name of a preset."""
+    if isinstance(design, MuscleDesign):
+        return design
+    if isinstance(design, str):
+        try:
+            return preset(design)
+        except (KeyError, ValueError) as exc:
+            raise ValueError(f"design: unknown preset {design!r} ({exc})") from None
+    raise ValueError(f"design must be a preset name or a MuscleDesign, got {type(design).__name__}")
+
+
+def _table_key(design: MuscleDesign, resolution: Mapping | None) -> tuple:
+    res = dict(resolution or {})
+    return (design.design_hash(), tuple(sorted(res.items())))
+
+
+def shared_table(design: MuscleDesign, resolution: Mapping | None = None):
+    """The force table of ``design`` at ``resolution`` (get_table keys), built or loaded once per
+    process. Bad resolution keys or values raise ValueError (from get_table)."""
+    from hpam_core.table import get_table
+
+    if resolution is not None and not isinstance(resolution, Mapping):
+        raise ValueError(
+            f"table_resolution must be a dict of get_table keys (p_kpa_max, n_p, n_eps, "
+            f"p_scale_kpa) or None, got {resolution!r}"
+        )
+    key = _table_key(design, resolution)
+    with _LOCK:
+        t = _TABLES.get(key)
+        if t is None:
+            t = get_table(design, **dict(resolution or {}))
+            _TABLES[key] = t
+        return t
+
+
+def shared_curves(kind: str, key_extra, table_key: tuple, make):
+    """Resampled curves cached under (kind, table key, key_extra); ``make()`` builds them."""
+    key = (kind, table_key, key_extra)
+    with _LOCK:
+        c = _CURVES.get(key)
+        if c is None:
+            c = make()
+            _CURVES[key] = c
+        return c
+
+
+def cache_info() -> dict:
+    """Number of tables and curve sets held by the process-wide cache."""
+    return {"tables": len(_TABLES), "curves": len(_CURVES)}
+
+
+def check_number(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
+    """``float(value)`` if finite and within the bounds, else ValueError naming ``name``."""
+    br = ("(" if lo_open else "[", ")" if hi_open else "]")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number in {br[0]}{lo}, {hi}{br[1]}, got {value!r}") \
+            from None
+    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if isinstance(value, bool) or not ok:
+        raise ValueError(f"{name} must be in {br[0]}{lo}, {hi}{br[1]}, got {value!r}")
+    return v
+
+
+def check_int(name: str, value, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def frame_skip_of(control_period_s, frame_skip, timestep_s: float) -> int:
+    """Physics steps per env step from either ``control_period_s`` (a whole multiple of the
+    timestep) or ``frame_skip`` (not both)."""
+    if frame_skip is not None:
+        if control_period_s is not None:
+            raise ValueError("give control_period_s or frame_skip, not both")
+        return check_int("frame_skip", frame_skip, 1, 100_000)
+    cp = check_number("control_period_s", control_period_s, 0.0, 10.0, lo_open=True)
+    k = round(cp / timestep_s)
+    if k < 1 or abs(k * timestep_s - cp) > 1e-9 * max(1.0, cp):
+        raise ValueError(
+            f"control_period_s must be a positive whole multiple of timestep_s = {timestep_s:g} s "
+            f"(at most 10 s), got {control_period_s!r}"
+        )
+    return k
+
+
+def action_to_kpa(action, n: int, p_kpa_max: float) -> np.ndarray:
+    """Normalised action in [-1, 1]^n -> commanded pressures (kPa) in [0, p_kpa_max]: p = p_max
+    (a + 1) / 2. Values outside [-1, 1] are clipped; a wrong shape or a NaN raises ValueError."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != (n,):
+        raise ValueError(f"action must have shape ({n},), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"action must be finite, got {a}")
+    return 0.5 * p_kpa_max * (np.clip(a, -1.0, 1.0) + 1.0)
+
+
+class OffscreenRenderer:
+    """A lazily created ``mujoco.Renderer`` with a free camera aimed at a point.
+
+    Nothing is allocated until the first :meth:`render`. Headless machines need ``MUJOCO_GL=egl``
+    (or ``osmesa``) in the environment before ``mujoco`` is first imported.
+    """
+
+    def __init__(self, model, width: int, height: int, *, distance: float, azimuth: float,
+                 elevation: float) -> None:
+        self.model = model
+        self.width, self.height = width, height
+        self.distance, self.azimuth, self.elevation = distance, azimuth, elevation
+        self._renderer = None
+        self._camera = None
+
+    @property
+    def allocated(self) -> bool:
+        return self._renderer is not None
+
+    def render(self, data, lookat) -> np.ndarray:
+        import mujoco
+
+        if self._renderer is None:
+            vis = self.model.vis.global_
+            vis.offwidth = max(int(vis.offwidth), self.width)
+            vis.offheight = max(int(vis.offheight), self.height)
+            try:
+                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+            except Exception as exc:  # no GL context: say how to get one
+                raise RuntimeError(
+                    f"cannot create a MuJoCo offscreen renderer ({exc}); on a headless machine "
+                    f"set MUJOCO_GL=egl (or osmesa) before mujoco is first imported"
+                ) from exc
+            cam = mujoco.MjvCamera()
+            cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+            cam.distance, cam.azimuth, cam.elevation = self.distance, self.azimuth, self.elevation
+            self._camera = cam
+        self._camera.lookat[:] = lookat
+        self._renderer.update_scene(data, camera=self._camera)
+        return self._renderer.render()  # a new (H, W, 3) uint8 array
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+def check_render_args(render_mode, modes, width, height) -> tuple[int, int]:
+    if render_mode is not None and render_mode not in modes:
+        raise ValueError(f"render_mode must be None or one of {list(modes)}, got {render_mode!r}")
+    return check_int("width", width, 16, 4096), check_int("height", height, 16, 4096)
