@@ -1,0 +1,36 @@
+"""Gymnasium environments of hpam robots.
+
+``import hpam_robot`` registers them (:func:`register_envs`, idempotent):
+
+- ``hpam/Worm-v0``: :class:`hpam_robot.envs.worm_v0.WormEnv`, a peristaltic worm in a pipe;
+- ``hpam/Arm-v0``: :class:`hpam_robot.envs.arm_v0.ArmEnv`, a reaching arm of h-PAM stages.
+
+    import gymnasium, hpam_robot
+    env = gymnasium.make("hpam/Worm-v0", n_segments=4, control_period_s=0.01)
+
+``gymnasium.make("hpam_robot.envs:hpam/Worm-v0")`` works without importing anything first
+(Gymnasium imports the module before the lookup), and the entry points are plain strings, so the
+env modules are only imported when an env is made. Keyword arguments of ``make`` go to the env's
+constructor (see the class docstrings for every argument, space and reward).
+"""
+
+from __future__ import annotations
+
+ENV_IDS = {
+    "hpam/Worm-v0": "hpam_robot.envs.worm_v0:WormEnv",
+    "hpam/Arm-v0": "hpam_robot.envs.arm_v0:ArmEnv",
+}
+
+
+def register_envs() -> None:
+    """Register every hpam env with Gymnasium; ids already registered are left alone."""
+    import gymnasium
+
+    for env_id, entry_point in ENV_IDS.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(id=env_id, entry_point=entry_point)
+
+
+register_envs()
+
+__all__ = ["ENV_IDS", "register_envs"]

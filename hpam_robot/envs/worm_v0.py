@@ -1,0 +1,341 @@
+"""``hpam/Worm-v0``: a peristaltic h-PAM worm crawling along a pipe."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from ..actuator import CurveResolution
+from ..worm import Worm, WormConfig, worm_curves
+from . import _common
+
+DEFAULT_CONTROL_PERIOD_S = 0.02
+TERMINATION_REASONS = ("nonfinite_state", "mujoco_warning", "lid_speed", "muscle_length",
+                       "left_pipe")
+
+
+class WormEnv(gym.Env):
+    r"""A worm of ``n`` h-PAMs in series inside a straight pipe; the goal is to crawl forward.
+
+    ## Description
+
+    The worm of :mod:`hpam_robot.worm`: ``n`` hyperboloidal pneumatic artificial muscles between
+    ``n + 1`` rigid lids, lying along the axis (world x) of a pipe, head (lid ``n``) towards +x.
+    Each muscle pulls its two lids together with the force of its force table F(eps, p) (a
+    :class:`hpam_core.table.ForceTable` resampled by :class:`hpam_robot.actuator.MuscleCurves`), a
+    passive spring re-extends it, and its bulge r_max(eps, p) presses wall pads against the pipe
+    with the force p * A of the inflated membrane, so a pressurised muscle anchors itself. A
+    travelling wave of contraction from head to tail makes the worm crawl forward (see
+    ``examples/worm_baseline.py``). Chamber pressures follow the commands through first-order
+    valves of time constant ``valve_tau_s``.
+
+    ## Action Space
+
+    ``Box(-1, 1, (n,), float32)``: one normalised pressure command per muscle, tail (index 0) to
+    head (index n - 1). The commanded chamber pressure is
+
+        p_cmd_k = p_max * (a_k + 1) / 2   kPa,   p_max = the table's p_kpa_max (50 kPa by default)
+
+    so -1 vents a muscle and +1 inflates it fully. Actions outside [-1, 1] are clipped; a NaN
+    action raises ValueError. The command is held for one control period (``frame_skip`` physics
+    steps).
+
+    | Index      | Action                               | Min | Max | Unit                    |
+    |------------|--------------------------------------|-----|-----|-------------------------|
+    | k in 0..n-1| pressure command of muscle k         | -1  | 1   | normalised (-> 0..p_max kPa) |
+
+    ## Observation Space
+
+    ``Box(low, high, (5 n + 2,), float64)``, computed from ``qpos``/``qvel`` of the current state
+    (no one-step lag). For the default ``n = 6``: shape (32,).
+
+    | Index            | Observation                                     | Min       | Max      | Unit |
+    |------------------|-------------------------------------------------|-----------|----------|------|
+    | 0 .. n-1         | contraction eps_k = 1 - L_k / h_max of muscle k | -1        | 1        | 1    |
+    | n .. 2n-1        | contraction rate d eps_k / dt                   | -2 v_max/h_max | 2 v_max/h_max | 1/s |
+    | 2n .. 3n-1       | chamber pressure p_k                            | 0         | p_max    | kPa  |
+    | 3n .. 4n         | x of lid j = 0..n (tail to head), see below     | -l_pipe   | l_pipe   | m    |
+    | 4n+1 .. 5n+1     | velocity dx/dt of lid j = 0..n along the pipe   | -v_max    | v_max    | m/s  |
+
+    Lid positions are world x (pipe frame, the tail lid starts at 0) when
+    ``exclude_current_positions_from_observation=False``, and x minus the lids' centroid (the
+    default, as in Gymnasium's locomotion envs: a policy then does not depend on how far the
+    worm has gone; the centroid is in ``info["x_centroid_m"]``). v_max = ``max_lid_speed_m_s``;
+    l_pipe = the pipe's length. The episode terminates before an observation can leave these
+    bounds; the last observation of a terminated episode is clipped into them (non-finite values
+    become 0).
+
+    ## Rewards
+
+    Per step (control period dt = ``frame_skip * timestep_s`` seconds):
+
+        reward          = reward_forward + reward_pressure
+        reward_forward  = forward_reward_weight * 1000 * (x_c(t + dt) - x_c(t))       [mm]
+        reward_pressure = -pressure_cost_weight * dt * sum_k (p_cmd_k / p_max)^2
+
+    x_c is the mean x of the lid centres (m); with the default weight 1 the forward term is the
+    advance in mm, so the return of an episode is the distance crawled in mm minus the pressure
+    cost. The pressure cost charges ``pressure_cost_weight`` (mm) per second of one muscle held at
+    full pressure (default 0.5: small next to the ~10 mm/s of a good gait). Both terms are in
+    ``info``.
+
+    ## Starting State
+
+    Relaxed and at rest, pressures 0, then each muscle compressed by a uniform random amount in
+    [0, ``reset_noise_m``] m (the lid extensions; from the env's seeded ``np_random``). The same
+    seed and the same actions give bit-identical observations.
+
+    ## Episode End
+
+    - ``terminated`` on a physical failure, with ``info["termination_reason"]`` one of
+      ``"nonfinite_state"`` (NaN/inf in qpos/qvel), ``"mujoco_warning"`` (MuJoCo flagged bad
+      accelerations, a full constraint buffer, ...), ``"lid_speed"`` (a lid faster than
+      ``max_lid_speed_m_s``), ``"muscle_length"`` (a muscle stretched 5 % past h_max or contracted
+      past 95 %), ``"left_pipe"`` (a lid face beyond an end of the pipe). Otherwise the reason is
+      ``""``.
+    - ``truncated`` once ``max_episode_seconds`` of simulated time have passed (an internal time
+      limit, in simulated seconds so it does not change with the control period).
+
+    ## Info
+
+    ``time_s``, ``x_centroid_m``, ``x_velocity_m_s`` (centroid, over the last step),
+    ``reward_forward``, ``reward_pressure``, ``command_kpa`` (n,), ``wall_force_n`` (n,) (wall
+    normal force on each muscle's pads), ``termination_reason``.
+
+    ## Arguments
+
+    ``gymnasium.make("hpam/Worm-v0", **kwargs)`` (after ``import hpam_robot``), or
+    ``WormEnv(**kwargs)``:
+
+    | Argument                 | Default        | Meaning |
+    |--------------------------|----------------|---------|
+    | design                   | "table1-a60"   | muscle design: preset name or ``hpam_core.MuscleDesign`` |
+    | n_segments               | 6              | number of muscles n, in [1, 32] |
+    | pipe_radius_m            | 0.030          | inner radius of the pipe (m), in (r, r + h_max / 2] |
+    | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
+    | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields |
+    | timestep_s               | 1e-4           | physics timestep (s) (WormConfig's range) |
+    | control_period_s         | None (0.02)    | seconds per env step, a multiple of timestep_s, in (0, 10] |
+    | frame_skip               | None           | physics steps per env step, in [1, 1e5] (instead of control_period_s) |
+    | valve_tau_s              | 0.05           | valve time constant (s), in [0, 10] |
+    | table_resolution         | None           | dict of ``get_table`` keys (p_kpa_max, n_p, n_eps, p_scale_kpa); None: the shipped default |
+    | curve_resolution         | None           | :class:`CurveResolution` of the per-step lookup |
+    | max_episode_seconds      | 10.0           | simulated seconds before truncation, in (0, 1e5] |
+    | forward_reward_weight    | 1.0            | in [0, 1e6] |
+    | pressure_cost_weight     | 0.5            | mm per muscle-second at full pressure, in [0, 1e6] |
+    | reset_noise_m            | 5e-4           | max initial compression of each muscle (m), in [0, 0.2 h_max] |
+    | max_lid_speed_m_s        | 10.0           | lid speed that counts as instability (m/s), in (0, 1e3] |
+    | exclude_current_positions_from_observation | True | lid x relative to the centroid |
+    | render_mode              | None           | None or "rgb_array" |
+    | width, height            | 640, 480       | rendered image size (pixels) |
+
+    Bad values raise ValueError naming the argument and its range.
+
+    ## Rendering
+
+    ``render_mode="rgb_array"``: ``render()`` returns an (height, width, 3) uint8 image from a
+    free camera beside the pipe that follows the worm's centroid. The ``mujoco.Renderer`` is
+    created on the first ``render()`` call (nothing is allocated with ``render_mode=None``).
+    Headless machines need ``MUJOCO_GL=egl`` set before ``mujoco`` is first imported.
+
+    ## Force table
+
+    The muscle's force table is loaded (shipped with the package, or from the on-disk cache
+    ``$HPAM_CACHE_DIR``) or built once per process and shared, read-only, with the resampled
+    curves, by every env of the process (:mod:`hpam_robot.envs._common`); other processes share it
+    through the on-disk cache.
+
+    ## Version History
+
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+
+    def __init__(
+        self,
+        design: Any = "table1-a60",
+        n_segments: int | None = None,
+        pipe_radius_m: float | None = None,
+        friction: float | None = None,
+        worm_config: WormConfig | None = None,
+        timestep_s: float | None = None,
+        control_period_s: float | None = None,
+        frame_skip: int | None = None,
+        valve_tau_s: float = 0.05,
+        table_resolution: dict | None = None,
+        curve_resolution: CurveResolution | None = None,
+        max_episode_seconds: float = 10.0,
+        forward_reward_weight: float = 1.0,
+        pressure_cost_weight: float = 0.5,
+        reset_noise_m: float = 5e-4,
+        max_lid_speed_m_s: float = 10.0,
+        exclude_current_positions_from_observation: bool = True,
+        render_mode: str | None = None,
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        if worm_config is not None and not isinstance(worm_config, WormConfig):
+            raise ValueError(f"worm_config must be a WormConfig or None, got {worm_config!r}")
+        base = worm_config or WormConfig()
+        d = _common.resolve_design(design)
+        changes = {"design": d}
+        if n_segments is not None:
+            changes["n_muscles"] = _common.check_int("n_segments", n_segments, 1, 32)
+        for name, value in (("pipe_radius_m", pipe_radius_m), ("friction", friction),
+                            ("timestep_s", timestep_s)):
+            if value is not None:
+                changes[name] = value
+        config = base.with_(**changes)  # WormConfig validates (ValueError names the field)
+        self.width, self.height = _common.check_render_args(
+            render_mode, self.metadata["render_modes"], width, height)
+        if frame_skip is None and control_period_s is None:
+            control_period_s = DEFAULT_CONTROL_PERIOD_S
+        self.frame_skip = _common.frame_skip_of(control_period_s, frame_skip, config.timestep_s)
+        self.dt = self.frame_skip * config.timestep_s
+        valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
+        mes = _common.check_number("max_episode_seconds", max_episode_seconds, 0.0, 1e5,
+                                   lo_open=True)
+        self.max_episode_steps = max(1, round(mes / self.dt))
+        self.forward_reward_weight = _common.check_number(
+            "forward_reward_weight", forward_reward_weight, 0.0, 1e6)
+        self.pressure_cost_weight = _common.check_number(
+            "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
+        self.reset_noise_m = _common.check_number("reset_noise_m", reset_noise_m, 0.0,
+                                                  0.2 * config.h_max_m)
+        self.max_lid_speed_m_s = _common.check_number("max_lid_speed_m_s", max_lid_speed_m_s,
+                                                      0.0, 1e3, lo_open=True)
+        if not isinstance(exclude_current_positions_from_observation, bool):
+            raise ValueError("exclude_current_positions_from_observation must be a bool, got "
+                             f"{exclude_current_positions_from_observation!r}")
+        self.exclude_positions = exclude_current_positions_from_observation
+        if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
+            raise ValueError(f"curve_resolution must be a CurveResolution or None, got "
+                             f"{curve_resolution!r}")
+        cres = curve_resolution or CurveResolution()
+
+        # --- physics (the table and curves come from the process-wide cache) -------------------
+        table = _common.shared_table(d, table_resolution)
+        tkey = _common._table_key(d, table_resolution)
+        ckey = (config.pipe_radius_m, config.pad_servo_n_per_m, config.n_pads, cres)
+        curves = _common.shared_curves("worm", ckey, tkey,
+                                       lambda: worm_curves(table, config, cres))
+        self.config = config
+        self.worm = Worm(config, curves=curves, valve_tau_s=valve_tau_s)
+        self.model, self.data, self.bank = self.worm.model, self.worm.data, self.worm.bank
+        self.n = n = config.n_muscles
+        self.p_kpa_max = float(curves.p_kpa_max)
+        m = self.model
+        self._lid_qadr = np.array([m.joint(f"lid{k}_x").qposadr[0] for k in range(n + 1)])
+        self._lid_dadr = np.array([m.joint(f"lid{k}_x").dofadr[0] for k in range(n + 1)])
+        self._pitch = np.arange(n + 1) * config.pitch_m
+        self._h = config.h_max_m
+        self._half_t = 0.5 * config.lid_thickness_m
+        self.pipe_x_m = (-config.pipe_behind_m, config.body_length_m + config.pipe_ahead_m)
+
+        # --- spaces ---------------------------------------------------------------------------
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(n,), dtype=np.float32)
+        vmax, lp = self.max_lid_speed_m_s, self.pipe_x_m[1] - self.pipe_x_m[0]
+        rate = 2.0 * vmax / self._h
+        xlo, xhi = (-lp, lp) if self.exclude_positions else self.pipe_x_m
+        low = np.concatenate([np.full(n, -1.0), np.full(n, -rate), np.zeros(n),
+                              np.full(n + 1, xlo), np.full(n + 1, -vmax)])
+        high = np.concatenate([np.full(n, 1.0), np.full(n, rate), np.full(n, self.p_kpa_max),
+                               np.full(n + 1, xhi), np.full(n + 1, vmax)])
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+        self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
+        self._renderer = _common.OffscreenRenderer(
+            self.model, self.width, self.height, distance=0.9 * config.body_length_m + 0.15,
+            azimuth=90.0, elevation=-25.0)
+        self._steps = 0
+        self._x_c = 0.0
+        self._command = np.zeros(n)
+
+    # ---- state -----------------------------------------------------------------------------
+    def _lids(self) -> tuple[NDArray, NDArray]:
+        q = self.data.qpos[self._lid_qadr]
+        v = self.data.qvel[self._lid_dadr]
+        return np.cumsum(q) + self._pitch, np.cumsum(v)
+
+    def _obs(self, x: NDArray, vx: NDArray) -> NDArray:
+        q = self.data.qpos[self._lid_qadr[1:]]
+        qd = self.data.qvel[self._lid_dadr[1:]]
+        pos = x - x.mean() if self.exclude_positions else x
+        return np.concatenate([-q / self._h, -qd / self._h, self.bank.pressure_kpa, pos, vx])
+
+    def _failure(self, x: NDArray, vx: NDArray) -> str:
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return "nonfinite_state"
+        if any(d.warning[i].number for i in range(len(d.warning))):
+            return "mujoco_warning"
+        if np.abs(vx).max() > self.max_lid_speed_m_s:
+            return "lid_speed"
+        eps = -d.qpos[self._lid_qadr[1:]] / self._h
+        if eps.min() < -0.05 or eps.max() > 0.95:
+            return "muscle_length"
+        if x[0] - self._half_t < self.pipe_x_m[0] or x[-1] + self._half_t > self.pipe_x_m[1]:
+            return "left_pipe"
+        return ""
+
+    def _info(self, x_c: float, vel: float, r_fwd: float, r_p: float, reason: str) -> dict:
+        return {
+            "time_s": float(self.data.time),
+            "x_centroid_m": x_c,
+            "x_velocity_m_s": vel,
+            "reward_forward": r_fwd,
+            "reward_pressure": r_p,
+            "command_kpa": self._command.copy(),
+            "wall_force_n": self.worm.wall_force_n(),
+            "termination_reason": reason,
+        }
+
+    # ---- Gymnasium API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.worm.reset(self.reset_noise_m, rng=self.np_random)
+        self._steps = 0
+        self._command[:] = 0.0
+        x, vx = self._lids()
+        self._x_c = float(x.mean())
+        return self._obs(x, vx), self._info(self._x_c, 0.0, 0.0, 0.0, "")
+
+    def step(self, action):
+        cmd = _common.action_to_kpa(action, self.n, self.p_kpa_max)
+        self._command[:] = cmd
+        self.bank.set_command(cmd)
+        self.bank.step(self.frame_skip)
+        self._steps += 1
+        x, vx = self._lids()
+        reason = self._failure(x, vx)
+        x_c = self._x_c if reason == "nonfinite_state" else float(x.mean())
+        dx = x_c - self._x_c
+        self._x_c = x_c
+        r_fwd = self.forward_reward_weight * 1000.0 * dx
+        r_p = -self.pressure_cost_weight * self.dt * float(np.sum((cmd / self.p_kpa_max) ** 2))
+        obs = self._obs(x, vx)
+        if reason:
+            obs = np.clip(np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0),
+                          self.observation_space.low, self.observation_space.high)
+        terminated = bool(reason)
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        info = self._info(x_c, dx / self.dt, r_fwd, r_p, reason)
+        return obs, r_fwd + r_p, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        return self._renderer.render(self.data, [self._x_c, 0.0, 0.0])
+
+    def close(self) -> None:
+        self._renderer.close()
+
+
+__all__ = ["DEFAULT_CONTROL_PERIOD_S", "TERMINATION_REASONS", "WormEnv"]
