@@ -27,3 +27,5 @@ __all__ = [
     "worm_curves",
     "write_mjcf",
 ]
+
+from . import envs as _envs  # noqa: E402,F401  registers hpam/Worm-v0, hpam/Arm-v0 (idempotent)

@@ -142,7 +142,9 @@ class OffscreenRenderer:
     def allocated(self) -> bool:
         return self._renderer is not None
 
-    def render(self, data, lookat) -> np.ndarray:
+    def render(self, data, lookat, markers=()) -> np.ndarray:
+        """An (height, width, 3) uint8 image with the camera aimed at ``lookat`` (m); ``markers``:
+        (position (3,) m, radius m, rgba (4,)) spheres drawn into the scene (e.g. a target)."""
         import mujoco
 
         if self._renderer is None:
@@ -162,6 +164,14 @@ class OffscreenRenderer:
             self._camera = cam
         self._camera.lookat[:] = lookat
         self._renderer.update_scene(data, camera=self._camera)
+        scn = self._renderer.scene
+        for pos, radius, rgba in markers:
+            if scn.ngeom >= scn.maxgeom:
+                break
+            mujoco.mjv_initGeom(scn.geoms[scn.ngeom], mujoco.mjtGeom.mjGEOM_SPHERE,
+                                np.full(3, radius), np.asarray(pos, float), np.eye(3).ravel(),
+                                np.asarray(rgba, np.float32))
+            scn.ngeom += 1
         return self._renderer.render()  # a new (H, W, 3) uint8 array
 
     def close(self) -> None:
