@@ -90,7 +90,9 @@ class ArmEnv(gym.Env):
     - ``"reachable"`` (default): each muscle is inflated with probability 1/2 to a pressure
       uniform in [0, p_max] (else vented), the arm is run from rest for ``target_settle_s`` with
       these pressures, and the tip's resting position is the target: every target is reachable
-      (for n = 2 the targets spread ~2 cm sideways and ~1.5 cm vertically).
+      (for n = 2 the targets spread ~2 cm sideways and ~1.5 cm vertically). Should that run
+      be unstable (a timestep too large for the muscles' stiffness), the target falls back to
+      the relaxed tip position (0, 0, -L) and the reset's ``info["target_fallback"]`` is True.
     - ``"fixed"``: the target is ``target_m`` every episode.
 
     ``reset(options={"target_m": (x, y, z)})`` sets the target of one episode instead. Then the
@@ -111,7 +113,8 @@ class ArmEnv(gym.Env):
     ## Info
 
     ``time_s``, ``distance_m``, ``is_success``, ``reward_distance``, ``reward_success``,
-    ``reward_pressure``, ``command_kpa`` (3 n,), ``target_m`` (3,), ``termination_reason``.
+    ``reward_pressure``, ``command_kpa`` (3 n,), ``target_m`` (3,), ``termination_reason``; the
+    reset's info also has ``target_fallback``.
 
     ## Arguments
 
@@ -269,6 +272,7 @@ class ArmEnv(gym.Env):
         self._steps = 0
         self._target = np.zeros(3) if self.fixed_target is None else self.fixed_target.copy()
         self._command = np.zeros(m)
+        self._target_fallback = False
 
     def _check_target(self, t, name: str) -> NDArray:
         a = np.asarray(t, dtype=np.float64)
@@ -334,11 +338,17 @@ class ArmEnv(gym.Env):
         self.arm.set_pressures(p)
         self.arm.step(self._settle_steps)
         mujoco.mj_kinematics(self.model, self.data)
-        return self.data.site_xpos[self.arm.tip_site_id].copy()
+        tip = self.data.site_xpos[self.arm.tip_site_id].copy()
+        if not (np.all(np.isfinite(tip)) and np.linalg.norm(tip) <= self.reach_m):
+            # the settling run was unstable (timestep too large): fall back to the relaxed tip
+            self._target_fallback = True
+            return np.array([0.0, 0.0, -self.config.length_m])
+        return tip
 
     # ---- Gymnasium API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
+        self._target_fallback = False
         options = options or {}
         unknown = set(options) - {"target_m"}
         if unknown:
@@ -352,7 +362,9 @@ class ArmEnv(gym.Env):
         self.arm.reset(self.reset_noise, rng=self.np_random)  # ends with mj_forward
         self._steps = 0
         self._command[:] = 0.0
-        return self._obs(), self._info(self._distance(), 0.0, 0.0, 0.0, "")
+        info = self._info(self._distance(), 0.0, 0.0, 0.0, "")
+        info["target_fallback"] = self._target_fallback
+        return self._obs(), info
 
     def step(self, action):
         cmd = _common.action_to_kpa(action, self.n_muscles, self.p_kpa_max)

@@ -1,0 +1,291 @@
+"""Gymnasium environments hpam/Worm-v0 and hpam/Arm-v0: API checks, vector envs, determinism,
+termination, rewards, arguments, the shared table, rendering."""
+
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import hpam_robot  # noqa: F401  (registers the envs)
+from hpam_robot.envs import ENV_IDS, register_envs
+from hpam_robot.envs import _common
+from hpam_robot.gait import TravellingWave
+from hpam_robot.worm import WormConfig
+
+ROOT = Path(__file__).resolve().parents[2]
+WORM, ARM = "hpam/Worm-v0", "hpam/Arm-v0"
+# small, quick variants for the multi-step tests (the defaults are checked by check_env)
+SMALL = {WORM: {"n_segments": 2, "frame_skip": 50},
+         ARM: {"n_segments": 1, "frame_skip": 50, "target_settle_s": 0.05}}
+
+
+def run(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, *_ = env.step(a)
+        out.append(obs)
+    return np.array(out)
+
+
+def test_registered_on_import_and_idempotent():
+    for env_id in ENV_IDS:
+        assert env_id in gym.registry
+    before = dict(gym.registry)
+    register_envs()  # a second registration changes nothing (and does not warn)
+    assert dict(gym.registry) == before
+    env = gym.make("hpam_robot.envs:hpam/Worm-v0", n_segments=2)  # module:id form
+    assert env.unwrapped.n == 2
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_check_env_passes_without_warnings(env_id):
+    env = gym.make(env_id)  # default arguments
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # any checker warning fails the test
+        check_env(env.unwrapped, skip_render_check=True)  # render: see test_render_rgb_array
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_sync_and_async_vector_envs_agree(env_id):
+    kw = SMALL[env_id]
+    fns = [lambda: gym.make(env_id, **kw)] * 2
+    actions = np.random.default_rng(0).uniform(-1, 1, (3, 2, gym.make(env_id, **kw)
+                                                          .action_space.shape[0]))
+    results = []
+    for cls in (gym.vector.SyncVectorEnv, gym.vector.AsyncVectorEnv):
+        venv = cls(fns)
+        obs, _ = venv.reset(seed=[1, 2])
+        traj = [obs]
+        for a in actions:
+            obs, rew, term, trunc, info = venv.step(a.astype(np.float32))
+            assert rew.shape == (2,) and np.all(np.isfinite(rew))
+            assert "termination_reason" in info
+            traj.append(obs)
+        venv.close()
+        traj = np.array(traj)
+        assert traj.shape[1] == 2
+        single = venv.single_observation_space
+        assert all(single.contains(o) for o in traj.reshape(-1, traj.shape[-1]))
+        results.append(traj)
+    # same seeds, same actions: the worker processes reproduce the in-process run bit for bit
+    np.testing.assert_array_equal(results[0], results[1])
+    assert not np.array_equal(results[0][:, 0], results[0][:, 1])  # different seeds differ
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_same_seed_same_actions_identical_observations(env_id):
+    kw = SMALL[env_id]
+    e1, e2 = gym.make(env_id, **kw), gym.make(env_id, **kw)
+    actions = np.random.default_rng(7).uniform(-1, 1, (8, e1.action_space.shape[0]))
+    a = run(e1, actions, seed=3)
+    b = run(e2, actions, seed=3)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(run(e1, actions, seed=3), a)  # again, after a used episode
+    assert not np.array_equal(run(e1, actions, seed=4)[0], a[0])  # the seed drives the noise
+
+
+def test_worm_leaving_the_pipe_terminates_with_reason():
+    env = gym.make(WORM, n_segments=3, worm_config=WormConfig(pipe_ahead_m=0.002))
+    gait = TravellingWave(phase_lag=1 / 3)
+    env.reset(seed=0)
+    t = 0.0
+    for _ in range(200):
+        a = gait.command_kpa(t, 3) / env.unwrapped.p_kpa_max * 2 - 1
+        obs, r, term, trunc, info = env.step(a)
+        t = info["time_s"]
+        if term or trunc:
+            break
+    assert term and not trunc
+    assert info["termination_reason"] == "left_pipe"
+    assert env.observation_space.contains(obs)
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_instability_terminates_with_reason_and_a_valid_observation(env_id, tmp_path,
+                                                                     monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
+    # a timestep far too large for the muscles' stiffness
+    env = gym.make(env_id, n_segments=2, timestep_s=0.005, control_period_s=0.02)
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    for i in range(50):
+        obs, r, term, trunc, info = env.step(np.full(n, (-1.0) ** i))
+        if term or trunc:
+            break
+    assert term and not trunc
+    reasons = env.unwrapped.__class__.__module__
+    assert info["termination_reason"] in sys.modules[reasons].TERMINATION_REASONS
+    assert info["termination_reason"] not in ("", "left_pipe")
+    assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+    assert np.isfinite(r)
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_time_limit_truncates(env_id):
+    env = gym.make(env_id, **SMALL[env_id], max_episode_seconds=0.02)  # 4 steps of 5 ms
+    env.reset(seed=0)
+    flags = [env.step(env.action_space.sample())[2:4] for _ in range(4)]
+    assert flags == [(False, False)] * 3 + [(False, True)]
+
+
+def test_worm_reward_terms():
+    env = gym.make(WORM, **SMALL[WORM])
+    u = env.unwrapped
+    env.reset(seed=0)
+    x0 = u._x_c
+    a = np.array([1.0, -0.5])
+    obs, r, _, _, info = env.step(a)
+    assert r == pytest.approx(info["reward_forward"] + info["reward_pressure"])
+    p = u.p_kpa_max * (a + 1) / 2
+    np.testing.assert_allclose(info["command_kpa"], p)
+    assert info["reward_pressure"] == pytest.approx(
+        -u.pressure_cost_weight * u.dt * np.sum((p / u.p_kpa_max) ** 2))
+    assert info["reward_forward"] == pytest.approx(1000 * (info["x_centroid_m"] - x0))
+    # vented muscles cost nothing; pressure in the observation follows the valves
+    _, _, _, _, info = env.step(-np.ones(2))
+    assert info["reward_pressure"] == 0.0
+    n = u.n
+    assert np.all(obs[2 * n:3 * n] > 0)  # pressurised in the first step
+
+
+def test_worm_baseline_gait_earns_a_positive_return():
+    """The forward reward measures crawling: a head-to-tail wave earns, a tail-to-head one loses."""
+    rets = []
+    for lag in (1 / 3, -1 / 3):
+        env = gym.make(WORM, n_segments=3, max_episode_seconds=1.5)
+        env.reset(seed=0)
+        g, t, ret, done = TravellingWave(phase_lag=lag), 0.0, 0.0, False
+        while not done:
+            _, r, term, trunc, info = env.step(g.command_kpa(t, 3) / 25.0 - 1.0)
+            t, ret, done = info["time_s"], ret + info["reward_forward"], term or trunc
+        rets.append(ret)
+    assert rets[0] > 1.0 and rets[1] < -1.0  # mm
+
+
+def test_arm_target_reward_and_success():
+    env = gym.make(ARM, **SMALL[ARM])
+    u = env.unwrapped
+    obs, info = env.reset(seed=0)
+    tip = obs[-9:-6]
+    np.testing.assert_array_equal(obs[-6:-3], info["target_m"])
+    np.testing.assert_allclose(obs[-3:], info["target_m"] - tip)
+    # a target at the resting tip: success, and the reward is the bonus minus a tiny distance
+    _, info = env.reset(seed=0, options={"target_m": [0.0, 0.0, -u.config.length_m]})
+    _, r, _, _, info = env.step(-np.ones(3))
+    assert info["is_success"] and info["reward_success"] == u.success_bonus
+    assert r == pytest.approx(info["reward_distance"] + info["reward_success"]
+                              + info["reward_pressure"])
+    assert info["reward_distance"] == pytest.approx(-u.distance_reward_weight *
+                                                    info["distance_m"])
+    # reachable targets: drawn from the seed, different per episode
+    t1 = env.reset(seed=1)[1]["target_m"]
+    t2 = env.reset()[1]["target_m"]
+    assert not np.array_equal(t1, t2)
+    np.testing.assert_array_equal(env.reset(seed=1)[1]["target_m"], t1)
+
+
+@pytest.mark.parametrize("env_id, kwargs, name", [
+    (WORM, {"n_segments": 0}, "n_segments"),
+    (WORM, {"control_period_s": 0.00015}, "control_period_s"),
+    (WORM, {"control_period_s": 0.02, "frame_skip": 10}, "frame_skip"),
+    (WORM, {"valve_tau_s": -1.0}, "valve_tau_s"),
+    (WORM, {"design": "nope"}, "design"),
+    (WORM, {"pipe_radius_m": 0.01}, "pipe_radius_m"),
+    (WORM, {"max_episode_seconds": 0}, "max_episode_seconds"),
+    (WORM, {"render_mode": "human"}, "render_mode"),
+    (WORM, {"table_resolution": {"n_q": 3}}, "n_q"),
+    (ARM, {"n_segments": 17}, "n_segments"),
+    (ARM, {"target_sampling": "random"}, "target_sampling"),
+    (ARM, {"target_sampling": "fixed"}, "target_m"),
+    (ARM, {"target_m": [0.0, 0.0, -5.0]}, "target_m"),
+    (ARM, {"success_radius_m": 0.0}, "success_radius_m"),
+])
+def test_bad_arguments_raise_value_error_naming_them(env_id, kwargs, name):
+    env_cls = gym.envs.registration.load_env_creator(gym.spec(env_id).entry_point)
+    with pytest.raises(ValueError, match=name):
+        env_cls(**kwargs)  # not gym.make: it wraps render_mode="human" instead of passing it
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_bad_actions(env_id):
+    env = gym.make(env_id, **SMALL[env_id])
+    env.reset(seed=0)
+    n = env.action_space.shape[0]
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.full(n, np.nan))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.zeros(n + 1))
+    obs, *_ = env.step(np.full(n, 5.0))  # clipped to +1 = p_max
+    np.testing.assert_allclose(env.unwrapped._command, env.unwrapped.p_kpa_max)
+
+
+def test_table_and_curves_shared_between_envs():
+    a = gym.make(WORM, n_segments=2).unwrapped
+    n_tables = _common.cache_info()["tables"]
+    b = gym.make(WORM, n_segments=3).unwrapped
+    c = gym.make(ARM, n_segments=1).unwrapped
+    assert a.bank.curves is b.bank.curves  # same design and pipe: same resampled curves
+    assert c.bank.curves.table is a.bank.curves.table  # one table for the design
+    assert _common.cache_info()["tables"] == n_tables
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_no_renderer_without_render_mode(env_id):
+    env = gym.make(env_id, **SMALL[env_id])
+    env.reset(seed=0)
+    env.step(env.action_space.sample())
+    with pytest.warns(UserWarning, match="render_mode"):
+        assert env.unwrapped.render() is None
+    assert not env.unwrapped._renderer.allocated
+    env.close()
+
+
+_RENDER_SCRIPT = textwrap.dedent("""
+    import warnings
+    import gymnasium as gym
+    import numpy as np
+    import hpam_robot
+    from gymnasium.utils.env_checker import check_env
+    for env_id, kw in (("hpam/Worm-v0", {"n_segments": 2}), ("hpam/Arm-v0", {"n_segments": 1})):
+        env = gym.make(env_id, render_mode="rgb_array", width=160, height=120, **kw)
+        assert not env.unwrapped._renderer.allocated  # lazily created
+        env.reset(seed=0)
+        env.step(env.action_space.sample())
+        img = env.render()
+        assert isinstance(img, np.ndarray), type(img)
+        assert img.shape == (120, 160, 3) and img.dtype == np.uint8, (img.shape, img.dtype)
+        assert img.std() > 1.0  # not a blank frame
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            check_env(env.unwrapped)  # with the render checks
+        env.close()
+        env.close()
+    print("RENDER-OK")
+""")
+
+
+def _egl_env():
+    env = dict(os.environ, MUJOCO_GL="egl", PYTHONPATH=str(ROOT))
+    return env
+
+
+def test_render_rgb_array():
+    """In a subprocess: MUJOCO_GL must be set before mujoco is first imported."""
+    probe = subprocess.run(
+        [sys.executable, "-c", "import mujoco; c = mujoco.GLContext(16, 16); c.make_current()"],
+        env=_egl_env(), capture_output=True, text=True, timeout=60)
+    if probe.returncode != 0:
+        pytest.skip(f"EGL offscreen rendering unavailable: {probe.stderr.strip()[-300:]}")
+    res = subprocess.run([sys.executable, "-c", _RENDER_SCRIPT], env=_egl_env(),
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0 and "RENDER-OK" in res.stdout, res.stderr[-2000:]
