@@ -36,7 +36,7 @@ def main() -> None:
     for t in targets:
         r = ctl.reach(t)
         errs.append(r.error_m)
-        f = lambda v: "(" + ", ".join(f"{x:7.2f}" for x in v * 1e3) + ")"  # noqa: E731
+        f = lambda v: "(" + ", ".join(f"{x:7.2f}" for x in v * 1e3) + ")"
         print(f"{f(r.target_m):>28} {f(r.tip_m):>28} {r.feedforward_error_m * 1e3:13.3f} mm"
               f" {r.error_m * 1e3:7.3f} mm {r.n_iter:6d}")
     errs = np.array(errs) * 1e3

@@ -6,11 +6,14 @@ scene builders (:mod:`.worm`, :mod:`.rigs`) -> controllers (:mod:`.gait`) and ru
 """
 
 from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from .arm import Arm, ArmConfig, arm_curves
 from .gait import TravellingWave
 from .locomotion import GaitSummary, Trajectory, simulate, summarize
 from .worm import Worm, WormConfig, build_spec, worm_curves, write_mjcf
 
 __all__ = [
+    "Arm",
+    "ArmConfig",
     "AuxOutput",
     "CurveResolution",
     "ForceLookup",
@@ -21,6 +24,7 @@ __all__ = [
     "TravellingWave",
     "Worm",
     "WormConfig",
+    "arm_curves",
     "build_spec",
     "simulate",
     "summarize",

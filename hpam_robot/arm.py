@@ -318,6 +318,11 @@ class Arm:
         Precomputed :func:`arm_curves` (share them between arms of one design).
     valve_tau_s : float
         Valve time constant (s), see :class:`MuscleBank`.
+    compiled : bool or None
+        Run :meth:`step` through the compiled inner loop of :mod:`.arm_cstep` (the bank's exact
+        per-step arithmetic in C, ~3x faster). None: when a C compiler is available, else the
+        numpy bank; True: require it (ValueError if unavailable); False: the numpy bank.
+        ``bank.step`` always remains the numpy path.
 
     Muscles are numbered ``3 k + i`` (segment k, muscle i at azimuth ``2 pi i / 3``); pressures
     are accepted as shape (3 n,) or (n, 3) arrays in kPa.
@@ -330,7 +335,10 @@ class Arm:
         *,
         curves: MuscleCurves | None = None,
         valve_tau_s: float = 0.05,
+        compiled: bool | None = None,
     ) -> None:
+        if compiled not in (None, True, False):
+            raise ValueError(f"compiled must be None, True or False, got {compiled!r}")
         if curves is None:
             if table is None:
                 from hpam_core.table import get_table
@@ -357,7 +365,16 @@ class Arm:
         self.joint_qpos_adr = np.array(
             [[m.joint(f"seg{k}_{j}").qposadr[0] for j in ("z", "rx", "ry")] for k in range(n)]
         )
-        self._base_site_ids = np.array([m.site(f"plate0_out{i}").id for i in range(N_PER_SEGMENT)])
+        self._base_site_ids = np.array([m.site(f"plate0_out{i}").id
+                                        for i in range(N_PER_SEGMENT)])
+        self._stepper = None
+        if compiled is not False:
+            from .arm_cstep import compiled_stepper
+
+            self._stepper = compiled_stepper(self.bank)
+            if compiled and self._stepper is None:
+                raise ValueError("compiled=True but the compiled stepper is unavailable (needs a "
+                                 "C compiler, cc)")
         self.bank.reset(0.0)
 
     # ---- sizes and time ----------------------------------------------------------------------
@@ -394,9 +411,17 @@ class Arm:
         """Commanded pressures (kPa), shape (3 n,), (n, 3) or scalar, each in [0, p_kpa_max]."""
         self.bank.set_command(self._flat(p_kpa))
 
+    @property
+    def compiled(self) -> bool:
+        """Whether :meth:`step` runs the compiled inner loop."""
+        return self._stepper is not None
+
     def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps with the muscle bank."""
-        self.bank.step(nstep)
+        """Advance ``nstep`` physics steps with the muscle bank (compiled loop if enabled)."""
+        if self._stepper is not None:
+            self._stepper.step(nstep)
+        else:
+            self.bank.step(nstep)
 
     def reset(self, qpos_noise: float = 0.0, rng: np.random.Generator | None = None,
               pressure_kpa=0.0) -> None:

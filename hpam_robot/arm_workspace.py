@@ -18,8 +18,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import units
-from .arm import N_PER_SEGMENT, Arm, ArmConfig
 from .actuator import MuscleCurves
+from .arm import N_PER_SEGMENT, Arm, ArmConfig
 
 DEFAULT_SETTLE_S = 0.3
 

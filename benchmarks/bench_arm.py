@@ -1,0 +1,176 @@
+"""Arm benchmarks (Arm.step: the compiled loop of hpam_robot.arm_cstep when available): steady bending angle vs pressure difference, steps/s of the actuator layer vs
+bare mj_step of the same model, timestep check and the 1e5-step stability run.
+
+Run: ``.venv/bin/python benchmarks/bench_arm.py [--quick]`` (``make bench`` runs it). Prints
+plain-text tables; about a minute on one core (``--quick``: shorter runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from hpam_core import preset
+from hpam_core.table import get_table
+from hpam_robot.arm import ARM_TIMESTEP_S, Arm, ArmConfig, arm_curves
+
+
+def random_run(arm: Arm, n_steps: int, rng: np.random.Generator, control_steps: int,
+               bang_bang: bool = False) -> dict:
+    d = arm.data
+    pmax = arm.p_kpa_max
+    out = {"finite": True, "stretch": 0.0, "ke": 0.0, "energy": 0.0}
+    t0 = time.perf_counter()
+    for _ in range(max(1, n_steps // control_steps)):
+        cmd = pmax * (rng.random(arm.n_muscles) < 0.5) if bang_bang else \
+            rng.uniform(0, pmax, arm.n_muscles)
+        arm.set_pressures(cmd)
+        arm.step(control_steps)
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            out["finite"] = False
+            break
+        out["stretch"] = max(out["stretch"], arm.stretch_max())
+        out["ke"] = max(out["ke"], arm.kinetic_energy_j())
+        out["energy"] = max(out["energy"], abs(arm.energy_j()))
+    out["seconds"] = time.perf_counter() - t0
+    out["warnings"] = int(sum(d.warning[i].number for i in range(len(d.warning))))
+    return out
+
+
+def bending_table(cv) -> None:
+    print("\n== Steady bending angle of segment 0 vs pressure difference (ideal valves, 0.5 s "
+          "hold; muscle 0 at p_base + dp, muscles 1 and 2 at p_base; other segments at 0)")
+    arm = Arm(ArmConfig(), curves=cv, valve_tau_s=0.0)
+    dps = [0.0, 2.0, 5.0, 10.0, 20.0, 30.0, 40.0, 50.0]
+    bases = [0.0, 10.0, 25.0]
+    print(f"{'dp (kPa)':>9}" + "".join(f"{f'base {b:g} kPa':>16}" for b in bases) +
+          f"{'tip x, base 0':>15}")
+    for dp in dps:
+        row = f"{dp:9.0f}"
+        tipx = np.nan
+        for b in bases:
+            if b + dp > arm.p_kpa_max:
+                row += f"{'-':>16}"
+                continue
+            arm.reset()
+            P = np.zeros((arm.n_segments, 3))
+            P[0] = b
+            P[0, 0] += dp
+            tip = arm.settle(P, 0.5)
+            ang = np.degrees(arm.bend_angles_rad()[0])
+            row += f"{ang:12.2f} deg"
+            if b == 0.0:
+                tipx = tip[0] * 1e3
+        print(row + f"{tipx:12.1f} mm")
+    print("(angle between the plate axes; the unpressurised muscles stay taut at h_max, so at "
+          "base 0 the segment turns about their chord; a common base pressure stiffens it)")
+    print("\n   all four segments with the same triple (p_base + dp, p_base, p_base):")
+    print(f"{'dp (kPa)':>9}" + "".join(f"{f'base {b:g}: total':>18}" for b in bases))
+    for dp in dps[1::2]:
+        row = f"{dp:9.0f}"
+        for b in bases:
+            if b + dp > arm.p_kpa_max:
+                row += f"{'-':>18}"
+                continue
+            arm.reset()
+            P = np.full((arm.n_segments, 3), b)
+            P[:, 0] += dp
+            arm.settle(P, 0.5)
+            row += f"{np.degrees(arm.bend_angles_rad().sum()):14.2f} deg"
+        print(row)
+
+
+def steps_per_second(cv, quick: bool) -> None:
+    print("\n== Steps/s: actuator layer (mj_step1 + bank + mj_step2) vs bare mj_step, same model")
+    arm = Arm(ArmConfig(), curves=cv)
+    m, d = arm.model, arm.data
+    arm.set_pressures(np.tile([30.0, 10.0, 20.0], arm.n_segments))
+    arm.step(3000)
+    best_c = np.inf
+    n = 2000 if quick else 5000
+    best_bank, best_bare, best_split = np.inf, np.inf, np.inf
+    s1, s2 = mujoco.mj_step1, mujoco.mj_step2
+    for _ in range(5):
+        t0 = time.perf_counter()
+        arm.bank.step(n)
+        best_bank = min(best_bank, (time.perf_counter() - t0) / n)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_step(m, d)
+        best_bare = min(best_bare, (time.perf_counter() - t0) / n)
+        t0 = time.perf_counter()
+        for _ in range(n):
+            s1(m, d)
+            s2(m, d)
+        best_split = min(best_split, (time.perf_counter() - t0) / n)
+        if arm.compiled:
+            t0 = time.perf_counter()
+            arm.step(n)
+            best_c = min(best_c, (time.perf_counter() - t0) / n)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        arm.bank._lookup()
+    look = (time.perf_counter() - t0) / n
+    print(f"{'':30}{'us/step':>9} {'steps/s':>10}")
+    print(f"{'bare mj_step':30}{best_bare * 1e6:9.1f} {1 / best_bare:10.0f}")
+    print(f"{'mj_step1 + mj_step2 only':30}{best_split * 1e6:9.1f} {1 / best_split:10.0f}")
+    print(f"{'with numpy layer (bank.step)':30}{best_bank * 1e6:9.1f} {1 / best_bank:10.0f}")
+    print(f"{'  (numpy lookup + ctrl write)':30}{look * 1e6:9.1f}")
+    if arm.compiled:
+        print(f"{'with compiled layer (Arm.step)':30}{best_c * 1e6:9.1f} {1 / best_c:10.0f}")
+    print(f"ratio (with layer / bare steps per second): numpy {best_bare / best_bank:.2f}, "
+          + (f"compiled (the Arm default) {best_bare / best_c:.2f}" if arm.compiled else
+             "compiled: unavailable (no C compiler)")
+          + f"  (target >= 0.6); nv {m.nv}, ntendon {m.ntendon}, nefc {d.nefc}")
+
+
+def timestep_check(cv, quick: bool) -> None:
+    print("\n== Timestep check: 1 s of random commands (every 10 ms) per timestep")
+    print(f"{'dt (s)':>9} {'uniform ok':>11} {'bang-bang ok':>13} {'max stretch':>12} "
+          f"{'max KE (J)':>11}")
+    for dt in (5e-5, 1e-4, 2e-4, 5e-4):
+        rs = []
+        for bb in (False, True):
+            arm = Arm(ArmConfig(timestep_s=dt), curves=cv)
+            rs.append(random_run(arm, int((0.5 if quick else 1.0) / dt),
+                                 np.random.default_rng(7), max(1, round(0.01 / dt)),
+                                 bang_bang=bb))
+        ok = [r["finite"] and r["warnings"] == 0 and r["stretch"] < 0.005 for r in rs]
+        print(f"{dt:9.1e} {ok[0]!s:>11} {ok[1]!s:>13} {max(r['stretch'] for r in rs):12.2e} "
+              f"{max(r['ke'] for r in rs):11.3e}")
+    print(f"(default ARM_TIMESTEP_S = {ARM_TIMESTEP_S:.0e} s)")
+
+
+def long_stability(cv, quick: bool) -> None:
+    n = 20_000 if quick else 100_000
+    print(f"\n== Stability: {n:.0e} physics steps of random pressures (new command every 10 ms),"
+          " default timestep, valve tau 0.05 s")
+    for name, kw in (("uniform", {}), ("bang-bang", {"bang_bang": True})):
+        arm = Arm(ArmConfig(), curves=cv)
+        r = random_run(arm, n, np.random.default_rng(2024), 100, **kw)
+        print(f"{name:10} finite {r['finite']}, MuJoCo warnings {r['warnings']}, max stretch past "
+              f"h_max {r['stretch']:.2e} (limit 5e-3), max kinetic energy {r['ke']:.3e} J, "
+              f"max |total energy| {r['energy']:.3e} J (bound: one full stroke of every muscle "
+              f"{arm.energy_bound_j():.3f} J), {r['seconds']:.1f} s wall")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--quick", action="store_true", help="shorter runs")
+    args = ap.parse_args()
+    cv = arm_curves(get_table(preset("table1-a60")))
+    steps_per_second(cv, args.quick)
+    bending_table(cv)
+    timestep_check(cv, args.quick)
+    long_stability(cv, args.quick)
+
+
+if __name__ == "__main__":
+    main()
