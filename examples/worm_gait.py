@@ -36,6 +36,8 @@ def main(argv=None) -> int:
     ap.add_argument("--pressure", type=float, default=g0.pressure_kpa, help="pressure, kPa")
     ap.add_argument("--preset", default="table1-a60", help="muscle design preset")
     ap.add_argument("--out", type=Path, default=ROOT / "out" / "worm_trajectory.npz")
+    ap.add_argument("--rrd", type=Path, default=None,
+                    help="also write a Rerun recording (30 frames per simulated second)")
     args = ap.parse_args(argv)
 
     design = preset(args.preset)
@@ -43,9 +45,16 @@ def main(argv=None) -> int:
     worm = Worm(WormConfig(design=design), table)
     gait = TravellingWave(period_s=args.period, phase_lag=args.lag, duty=args.duty,
                           pressure_kpa=args.pressure)
+    recorder = None
+    if args.rrd is not None:
+        from hpam_robot.recording import SimRecorder
+
+        recorder = SimRecorder(args.rrd, worm.model, worm.data, worm.bank, design)
     t0 = time.perf_counter()
-    traj = simulate(worm, gait, args.duration)
+    traj = simulate(worm, gait, args.duration, recorder=recorder)
     wall = time.perf_counter() - t0
+    if recorder is not None:
+        print(f"recording -> {recorder.close()} (open it with: hpam replay {args.rrd})")
     s = summarize(traj, gait.period_s)
     c = worm.config
     print(f"worm: {c.n_muscles} x {args.preset} muscles (h_max {design.h_max_mm:g} mm), body "

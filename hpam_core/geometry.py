@@ -28,37 +28,51 @@ def _mesh_topology(n_rings: int, n_around: int) -> np.ndarray:
     return out
 
 
+def surface_vertices(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
+    """Vertices (..., N * n_around, 3) of the revolved meridian of joints (..., N, 3)."""
+    joints = np.asarray(joints, dtype=float)
+    if joints.ndim < 2 or joints.shape[-1] != 3:
+        raise ValueError(f"joints must have shape (..., N, 3), got {joints.shape}")
+    if n_around < 3:
+        raise ValueError(f"n_around must be >= 3, got {n_around}")
+    r = np.hypot(joints[..., 0], joints[..., 1])[..., None]
+    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
+    verts = np.empty(joints.shape[:-1] + (n_around, 3))
+    verts[..., 0] = r * np.cos(t)
+    verts[..., 1] = r * np.sin(t)
+    verts[..., 2] = joints[..., 2:3]
+    return verts.reshape(joints.shape[:-2] + (-1, 3))
+
+
 def surface_mesh(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np.ndarray]:
     """The rubber surface: vertices (N * n_around, 3) in mm and triangles (T, 3) (uint32)."""
     joints = np.asarray(joints, dtype=float)
     if joints.ndim != 2 or joints.shape[1] != 3:
         raise ValueError(f"joints must have shape (N, 3), got {joints.shape}")
-    if n_around < 3:
-        raise ValueError(f"n_around must be >= 3, got {n_around}")
-    r = np.hypot(joints[:, 0], joints[:, 1])
-    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False)
-    verts = np.empty((joints.shape[0], n_around, 3))
-    verts[..., 0] = r[:, None] * np.cos(t)
-    verts[..., 1] = r[:, None] * np.sin(t)
-    verts[..., 2] = joints[:, 2:3]
-    return verts.reshape(-1, 3), _mesh_topology(joints.shape[0], n_around)
+    return surface_vertices(joints, n_around), _mesh_topology(joints.shape[0], n_around)
 
 
 def fiber_strips(joints: np.ndarray, n_fibers: int) -> np.ndarray:
-    """All fibers of the braid as polylines (n_fibers, N, 3) in mm: n_fibers // 2 copies of the
-    fiber evenly around the axis and as many of its mirror image (the other braid direction)."""
-    joints = np.asarray(joints, dtype=float)
-    if joints.ndim != 2 or joints.shape[1] != 3:
-        raise ValueError(f"joints must have shape (N, 3), got {joints.shape}")
+    """All fibers of the braid as polylines (..., n_fibers, N, 3) in mm for joints (..., N, 3):
+    n_fibers // 2 copies of the fiber evenly around the axis and as many of its mirror image
+    (the other braid direction)."""
+    joints = np.asarray(joints)
+    if joints.dtype not in (np.float32, np.float64):
+        joints = joints.astype(float)
+    if joints.ndim < 2 or joints.shape[-1] != 3:
+        raise ValueError(f"joints must have shape (..., N, 3), got {joints.shape}")
     if n_fibers < 2 or n_fibers % 2:
         raise ValueError(f"n_fibers must be an even number >= 2, got {n_fibers}")
     half = n_fibers // 2
     t = 2.0 * np.pi * np.arange(half) / half
-    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
-    out = np.empty((n_fibers, joints.shape[0], 3))
+    c, s = np.cos(t)[:, None].astype(joints.dtype), np.sin(t)[:, None].astype(joints.dtype)
+    x = joints[..., None, :, 0]
+    z = joints[..., None, :, 2]
+    out = np.empty(joints.shape[:-2] + (n_fibers,) + joints.shape[-2:], dtype=joints.dtype)
     for k, sign in enumerate((1.0, -1.0)):
-        x, y = joints[:, 0][None], sign * joints[:, 1][None]
-        out[k * half : (k + 1) * half, :, 0] = c * x - s * y
-        out[k * half : (k + 1) * half, :, 1] = s * x + c * y
-        out[k * half : (k + 1) * half, :, 2] = joints[:, 2][None]
+        y = sign * joints[..., None, :, 1]
+        sl = slice(k * half, (k + 1) * half)
+        out[..., sl, :, 0] = c * x - s * y
+        out[..., sl, :, 1] = s * x + c * y
+        out[..., sl, :, 2] = z
     return out

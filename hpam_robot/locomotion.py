@@ -86,11 +86,14 @@ def simulate(
     *,
     control_dt_s: float = 0.01,
     sample_every: int = 1,
+    recorder=None,
 ) -> Trajectory:
     """Run ``gait`` on ``worm`` from its current state for ``duration_s`` (s).
 
     The command ``gait.command_kpa(t, n)`` is updated every ``control_dt_s`` (s, a whole number of
     physics steps) and the state is sampled every ``sample_every`` control periods.
+    ``recorder``: an optional :class:`hpam_robot.recording.SimRecorder`, offered a frame after
+    every control period (it logs at its own frame rate).
     """
     dt = worm.model.opt.timestep
     if not (math.isfinite(duration_s) and duration_s > 0):
@@ -118,11 +121,15 @@ def simulate(
 
     t0 = worm.time_s
     sample()
+    if recorder is not None:
+        recorder.maybe_frame(bank.command_kpa)
     for i in range(n_ctrl):
         bank.set_command(np.minimum(gait.command_kpa(worm.time_s - t0, n), bank.curves.p_kpa_max))
         bank.step(nsub)
         if (i + 1) % sample_every == 0:
             sample()
+        if recorder is not None:
+            recorder.maybe_frame(bank.command_kpa)
     meta = {
         "duration_s": duration_s,
         "control_dt_s": control_dt_s,
