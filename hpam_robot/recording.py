@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 
@@ -207,6 +208,7 @@ class SimRecorder:
         """A target point (m), e.g. the arm's, as a static-looking sphere at the current time."""
         import rerun as rr
 
+        self.rec.set_time("sim_time", duration=float(self.data.time))
         self.rec.log("world/target", rr.Points3D([pos_m], radii=radius_m, colors=[220, 40, 40]))
 
     # ---- per frame --------------------------------------------------------------------------
@@ -354,3 +356,54 @@ class SimRecorder:
             self.close()
         else:
             self.abort()
+
+
+class RecordRerun(gym.Wrapper):
+    """A Gymnasium wrapper that records episodes of the hpam envs to Rerun ``.rrd`` files.
+
+    The env must expose ``model``, ``data``, ``bank`` and ``config.design`` (both hpam envs do).
+    ``path``: the file, or a pattern with ``{episode}`` to record every episode; without the
+    pattern the first ``episodes`` episodes are recorded (the second as ``<stem>-ep1.rrd``, ...).
+    Each recorded step logs the action and reward beside the physics; the arm's target is drawn
+    when the env has one (``target_m``). Without the wrapper nothing is logged or computed.
+    ``paths`` lists the files written so far.
+    """
+
+    def __init__(self, env, path, *, fps: float = 30.0, episodes: int = 1, **recorder_kw):
+        super().__init__(env)
+        self._path, self._fps, self._kw = str(path), fps, recorder_kw
+        self._episodes, self._episode, self._rec = episodes, -1, None
+        self.paths: list[Path] = []
+
+    def _finish(self) -> None:
+        if self._rec is not None:
+            self.paths.append(self._rec.close())
+            self._rec = None
+
+    def reset(self, **kw):
+        self._finish()
+        obs, info = self.env.reset(**kw)
+        self._episode += 1
+        pattern = "{episode}" in self._path
+        if pattern or self._episode < self._episodes:
+            u = self.env.unwrapped
+            p = Path(self._path.format(episode=self._episode))
+            if not pattern and self._episode:
+                p = p.with_name(f"{p.stem}-ep{self._episode}.rrd")
+            self._rec = SimRecorder(p, u.model, u.data, u.bank, u.config.design, fps=self._fps,
+                                    **self._kw)
+            target = getattr(u, "target_m", None)  # the arm env's current target (m)
+            if target is not None:
+                self._rec.log_target(np.asarray(target, dtype=float))
+            self._rec.frame()
+        return obs, info
+
+    def step(self, action):
+        out = self.env.step(action)
+        if self._rec is not None:
+            self._rec.maybe_frame(action, out[1])
+        return out
+
+    def close(self):
+        self._finish()
+        return self.env.close()

@@ -69,3 +69,23 @@ def test_logging_off_builds_no_shapes(monkeypatch, worm_curves, design):
 
     worm = Worm(WormConfig(design=design), curves=worm_curves)
     simulate(worm, TravellingWave(), 0.05)
+
+
+def test_gym_wrapper_records_actions_and_rewards(tmp_path):
+    import gymnasium as gym
+    from rerun.chunk import RrdReader
+
+    import hpam_robot  # noqa: F401 (registers the envs)
+    from hpam_robot.recording import RecordRerun
+
+    env = RecordRerun(gym.make("hpam/Worm-v0"), tmp_path / "ep.rrd", fps=200.0)
+    env.reset(seed=0)
+    rewards = []
+    for _ in range(5):
+        _, r, *_ = env.step(env.action_space.sample() * 0 + 0.5)
+        rewards.append(r)
+    env.close()
+    assert env.paths == [tmp_path / "ep.rrd"]
+    chunks = list(RrdReader(str(env.paths[0])).stream().to_chunks())
+    np.testing.assert_allclose(_series(chunks, "/reward"), rewards)
+    assert "/actions/0" in {str(c.entity_path) for c in chunks}
