@@ -54,13 +54,18 @@ def make_vec(n_envs: int, sync: bool, **env_kwargs) -> gym.vector.VectorEnv:
     return (gym.vector.SyncVectorEnv if sync else gym.vector.AsyncVectorEnv)(fns)
 
 
-def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int]) -> np.ndarray:
-    """Episode returns of ``gaits[i]`` reset with ``seeds[i]``, run in batches of num_envs."""
+def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int], *,
+             with_glide: bool = False):
+    """Episode returns of ``gaits[i]`` reset with ``seeds[i]``, run in batches of num_envs.
+
+    With ``with_glide``, also the distance (mm) covered in steps during which no muscle touched
+    the wall (wall force < 1 N on every muscle at the start and the end of the step): motion
+    that no anchor explains."""
     k = venv.num_envs
     n = venv.get_attr("n")[0]
     pmax = venv.get_attr("p_kpa_max")[0]
     max_steps = venv.get_attr("max_episode_steps")[0]
-    out = []
+    out, glide = [], []
     for s in range(0, len(gaits), k):
         g = list(gaits[s:s + k])
         sd = list(seeds[s:s + k])
@@ -69,18 +74,23 @@ def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int]) -> np.nd
         sd += [sd[-1]] * (k - m)
         _, info = venv.reset(seed=sd)
         t = info["time_s"]
-        ret = np.zeros(k)
+        ret, gl = np.zeros(k), np.zeros(k)
         alive = np.ones(k, dtype=bool)
+        free = np.ones(k, dtype=bool)  # no wall contact at the start of the step
         for _ in range(max_steps):
             a = np.stack([gait_action(gi, ti, n, pmax) for gi, ti in zip(g, t)])
             _, r, term, trunc, info = venv.step(a)
             ret += np.where(alive, r, 0.0)
+            free_now = info["wall_force_n"].max(axis=1) < 1.0
+            gl += np.where(alive & free & free_now, np.abs(info["x_velocity_m_s"]) * 1e3, 0.0)
+            free = free_now
             alive &= ~(term | trunc)
             t = info["time_s"]
             if not alive.any():
                 break
         out.extend(ret[:m])
-    return np.array(out)
+        glide.extend(gl[:m] * venv.get_attr("dt")[0])
+    return (np.array(out), np.array(glide)) if with_glide else np.array(out)
 
 
 def cem(venv, *, generations: int, population: int, elite: int, seed: int, log=print) -> dict:
@@ -124,12 +134,13 @@ def search_vs_baseline(*, generations=5, population=8, elite=3, n_envs=4, sync=F
         res["search_s"] = time.perf_counter() - t0
         seeds = [seed, *held_out]
         gaits = [BASELINE] * len(seeds) + [res["best_gait"]] * len(seeds)
-        r = evaluate(venv, gaits, seeds + seeds)
+        r, gl = evaluate(venv, gaits, seeds + seeds, with_glide=True)
     finally:
         venv.close()
     k = len(seeds)
     res.update(baseline_return=float(r[0]), search_return=float(r[k]),
-               baseline_held_out=float(r[1:k].mean()), search_held_out=float(r[k + 1:].mean()))
+               baseline_held_out=float(r[1:k].mean()), search_held_out=float(r[k + 1:].mean()),
+               baseline_glide_mm=float(gl[0]), search_glide_mm=float(gl[k]))
     return res
 
 
@@ -159,6 +170,8 @@ def main(argv=None) -> int:
     print(f"{'':24}{'seed ' + str(args.seed):>12}{'held-out mean':>16}")
     print(f"{'baseline return':24}{res['baseline_return']:12.2f}{res['baseline_held_out']:16.2f}")
     print(f"{'search return':24}{res['search_return']:12.2f}{res['search_held_out']:16.2f}")
+    print(f"{'glide (mm, no wall contact)':24}{res['baseline_glide_mm']:12.1f} (baseline), "
+          f"{res['search_glide_mm']:.1f} (search), seed {args.seed}")
     beats = res["search_return"] > res["baseline_return"]
     print(f"search beats the baseline: {'yes' if beats else 'no'} "
           f"({res['search_return'] - res['baseline_return']:+.2f})")
