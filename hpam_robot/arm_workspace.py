@@ -133,3 +133,10 @@ def plot_workspace(
 
 __all__ = ["DEFAULT_SETTLE_S", "plot_workspace", "pressure_grid", "shared_pressures",
            "steady_tips"]
+
+
+def plot_workspace_cli(out_dir: Path) -> Path:
+    """``hpam plot workspace``: the default arm's workspace as ``out_dir/workspace.png``."""
+    out = Path(out_dir) / "workspace.png"
+    plot_workspace(out)
+    return out

@@ -1,17 +1,29 @@
-"""``hpam plot fig10|fig11|fig12|fig15|fig16|all --out DIR``: the paper's simulated figures."""
+"""``hpam plot fig10|fig11|fig12|fig15|fig16|all|... --out DIR``: figures as PNGs.
+
+The paper's figures come from :mod:`hpam_core.figures`. Higher layers add their own through the
+``hpam.plots`` entry-point group (``name = "module:function"``, ``function(out_dir) -> path``),
+e.g. ``workspace`` (the arm's tip workspace, from hpam_robot), so this layer never imports them.
+"""
 
 from __future__ import annotations
 
 import argparse
 import time
+from importlib.metadata import entry_points
+from pathlib import Path
 
 from ..figures import FIGURES
 
 
+def plugin_plots() -> dict:
+    """Figures registered by other packages: name -> entry point."""
+    return {ep.name: ep for ep in entry_points(group="hpam.plots") if ep.name not in FIGURES}
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("plot", help="recompute the paper's figures as PNGs (needs matplotlib)")
-    p.add_argument("figures", nargs="+", choices=list(FIGURES) + ["all"],
-                   help="which figures ('all' for every one)")
+    p.add_argument("figures", nargs="+", choices=list(FIGURES) + ["all"] + list(plugin_plots()),
+                   help="which figures ('all' for every one of the paper's)")
     p.add_argument("--out", default="figures", help="output directory (default: ./figures)")
     p.add_argument("--n", type=int, default=40, help="points per force curve")
     p.add_argument("--workers", type=int, default=None,
@@ -22,7 +34,15 @@ def add_parser(sub) -> None:
 def run(args: argparse.Namespace) -> int:
     from ..figures import make_figures
 
-    names = list(FIGURES) if "all" in args.figures else list(dict.fromkeys(args.figures))
+    plugins = plugin_plots()
+    extra = [n for n in dict.fromkeys(args.figures) if n in plugins]
+    names = list(FIGURES) if "all" in args.figures else [
+        n for n in dict.fromkeys(args.figures) if n not in plugins]
+    for name in extra:
+        path = plugins[name].load()(Path(args.out))
+        print(f"wrote {path}")
+    if not names:
+        return 0
     if args.n < 4:
         raise ValueError(f"--n must be >= 4, got {args.n}")
     t0 = time.perf_counter()
