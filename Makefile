@@ -14,8 +14,11 @@ $(STAMP): pyproject.toml
 
 venv: $(STAMP)
 
+# the main job on built-in defaults: one muscle's equilibrium, then the worm crawling for 10 s,
+# with a Rerun recording of the run (open it with: .venv/bin/hpam replay out/worm.rrd)
 demo: $(STAMP)
 	$(BIN)/hpam solve --preset table1-a60 --p-kpa 50
+	$(BIN)/python examples/worm_gait.py --rrd out/worm.rrd
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
