@@ -80,13 +80,15 @@ def sweep(
     method: str = "newton",
     options: dict | None = None,
     progress: Callable[[int, int], None] | None = None,
+    max_x0: np.ndarray | None = None,
 ) -> SweepResult:
     """Solve ``design`` at ``p_kpa`` on a contraction grid eps = fractions * eps_max.
 
     ``fractions``: increasing values in (0, 1] (default: n evenly spaced); a fraction of 1 is the
     maximum contraction itself (F = 0). Raises :class:`ConvergenceError` with the failing
     result if any point does not converge (a sweep never returns an unconverged point).
-    ``progress(n, n)`` is called when the sweep is done.
+    ``progress(n, n)`` is called when the sweep is done. ``max_x0``: a start (N, 3) for the
+    maximum-contraction solve (a neighbouring pressure's shape).
 
     The maximum contraction is the first zero of F on the branch that starts at the relaxed
     state (if a free-height solve lands on another branch, the sweep corrects it).
@@ -99,16 +101,26 @@ def sweep(
     if fr[0] <= 0.0 or fr[-1] > 1.0 or np.any(np.diff(fr) <= 0.0):
         raise ValueError("fractions must be strictly increasing in (0, 1]")
     with single_thread_blas():
-        return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0)
+        return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0,
+                      max_x0=max_x0)
 
 
 def max_contraction(
-    design: MuscleDesign, p_kpa: float, *, method: str = "newton", options: dict | None = None
+    design: MuscleDesign,
+    p_kpa: float,
+    *,
+    method: str = "newton",
+    options: dict | None = None,
+    x0: np.ndarray | None = None,
 ) -> SolveResult:
-    """The maximum contraction (free height), robustly: a cold free-height solve, and if that
-    fails, a continuation from rest: fixed heights at growing eps (steps of 0.03 in sqrt(eps),
-    warm-started) until F <= 0, then the free-height solve from the last point with F > 0.
-    Raises ConvergenceError if both fail."""
+    """The maximum contraction (free height), robustly: a free-height solve (from ``x0``, e.g.
+    the maximum at a nearby pressure, then cold), and if that fails, a continuation from rest:
+    fixed heights at growing eps (steps of 0.03 in sqrt(eps), warm-started) until F <= 0, then
+    the free-height solve from the last point with F > 0. Raises ConvergenceError if all fail."""
+    if x0 is not None:
+        res = solve(design, p_kpa, method=method, options=options, x0=x0)
+        if res.success:
+            return res
     res = solve(design, p_kpa, method=method, options=options)
     if res.success:
         return res
@@ -152,10 +164,11 @@ def _march(design, p_kpa, heights, order, prev, method, opts, results):
     return None, None
 
 
-def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None) -> SweepResult:
+def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None,
+           max_x0=None) -> SweepResult:
     retried = rmax is not None
     if rmax is None:
-        rmax = max_contraction(design, p_kpa, method=method, options=opts)
+        rmax = max_contraction(design, p_kpa, method=method, options=opts, x0=max_x0)
     eps = fr * rmax.eps
     m = eps.size
     heights = design.h_max_mm * (1.0 - eps)
@@ -212,13 +225,16 @@ def sweep_pressures(
     keep_joints: bool = False,
     options: dict | None = None,
 ) -> list[SweepResult]:
-    """Sweeps of one design at several pressures (kPa) on the same fractions of eps_max(p).
+    """Sweeps of one design at several pressures (kPa) on the same fractions of eps_max(p),
+    each maximum contraction warm-started from the previous pressure's (give them in order).
 
     The unit of work a table build distributes over processes. Returns one SweepResult per
     pressure, in order; raises :class:`ConvergenceError` if any point fails.
     """
     p = np.atleast_1d(np.asarray(p_kpa, dtype=float))
-    return [
-        sweep(design, float(pk), fractions=fractions, keep_joints=keep_joints, options=options)
-        for pk in p
-    ]
+    out: list[SweepResult] = []
+    for pk in p:  # each maximum contraction starts from the previous pressure's
+        start = out[-1].max_result.joints if out else None
+        out.append(sweep(design, float(pk), fractions=fractions, keep_joints=keep_joints,
+                         options=options, max_x0=start))
+    return out
