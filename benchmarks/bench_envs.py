@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "examples"))
 
-import hpam_robot  # noqa: E402,F401
+import hpam_robot  # noqa: F401
 
 CASES = {
     "hpam/Worm-v0": {},  # defaults: 6 muscles, frame_skip 200
@@ -129,12 +129,15 @@ def search(quick: bool) -> None:
     res = search_vs_baseline(generations=gens, population=pop, elite=max(2, pop // 3),
                              n_envs=4, log=lambda *a: None)
     g = res["best_gait"]
-    print(f"{'policy':34} {'return seed 0':>14} {'held-out mean':>14}")
-    print(f"{'baseline (T 1 s, lag 1/6, duty 1/3)':34} {res['baseline_return']:14.2f} "
-          f"{res['baseline_held_out']:14.2f}")
-    name = f"search (T {g.period_s:.2f} s, lag {g.phase_lag:.3f}, duty {g.duty:.2f})"
-    print(f"{name:34} {res['search_return']:14.2f} {res['search_held_out']:14.2f}")
-    print(f"({res['episodes']} search episodes in {res['search_s']:.0f} s)")
+    print(f"{'policy':44} {'return seed 0':>14} {'held-out mean':>14} {'glide mm':>9}")
+    print(f"{'baseline (T 1 s, lag 1/6, duty 1/3, 50 kPa)':44} {res['baseline_return']:14.2f} "
+          f"{res['baseline_held_out']:14.2f} {res['baseline_glide_mm']:9.1f}")
+    name = (f"search (T {g.period_s:.2f} s, lag {g.phase_lag:.3f}, duty {g.duty:.2f}, "
+            f"{g.pressure_kpa:.0f} kPa)")
+    print(f"{name:44} {res['search_return']:14.2f} {res['search_held_out']:14.2f} "
+          f"{res['search_glide_mm']:9.1f}")
+    print(f"({res['episodes']} search episodes in {res['search_s']:.0f} s; glide: distance "
+          f"covered with no muscle touching the wall)")
 
 
 def main(argv=None) -> int:

@@ -48,9 +48,9 @@ def main(argv=None) -> int:
         return 0
 
     import gymnasium as gym
+    from worm_baseline import BASELINE, run_episode
 
     import hpam_robot  # noqa: F401
-    from worm_baseline import BASELINE, run_episode
 
     kw = {"n_segments": args.segments, "max_episode_seconds": args.seconds}
     venv = make_vec_env(ENV_ID, n_envs=args.envs, seed=args.seed, env_kwargs=kw,

@@ -29,10 +29,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import gymnasium as gym
 import numpy as np
+from worm_baseline import BASELINE, gait_action
 
 import hpam_robot  # noqa: F401  (registers hpam/Worm-v0)
 from hpam_robot.gait import TravellingWave
-from worm_baseline import BASELINE, gait_action
 
 NAMES = ("period_s", "phase_lag", "duty", "pressure_frac")
 LO = np.array([math.log(0.25), 0.0, 0.05, 0.1])

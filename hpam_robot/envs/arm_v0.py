@@ -164,7 +164,7 @@ class ArmEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
 
     def __init__(
         self,
@@ -192,7 +192,8 @@ class ArmEnv(gym.Env):
         height: int = 480,
     ) -> None:
         if arm_config is not None and not isinstance(arm_config, ArmConfig):
-            raise ValueError(f"arm_config must be an ArmConfig or None, got {arm_config!r}")
+            raise ValueError(
+                f"arm_config must be an ArmConfig or None, got {arm_config!r}")
         base = arm_config or ArmConfig()
         d = _common.resolve_design(design)
         changes: dict = {"design": d}
@@ -401,4 +402,4 @@ class ArmEnv(gym.Env):
         self._renderer.close()
 
 
-__all__ = ["ArmEnv", "DEFAULT_CONTROL_PERIOD_S", "TARGET_SAMPLINGS", "TERMINATION_REASONS"]
+__all__ = ["DEFAULT_CONTROL_PERIOD_S", "TARGET_SAMPLINGS", "TERMINATION_REASONS", "ArmEnv"]

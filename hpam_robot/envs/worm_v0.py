@@ -154,7 +154,7 @@ class WormEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
 
     def __init__(
         self,
@@ -180,7 +180,8 @@ class WormEnv(gym.Env):
         height: int = 480,
     ) -> None:
         if worm_config is not None and not isinstance(worm_config, WormConfig):
-            raise ValueError(f"worm_config must be a WormConfig or None, got {worm_config!r}")
+            raise ValueError(
+                f"worm_config must be a WormConfig or None, got {worm_config!r}")
         base = worm_config or WormConfig()
         d = _common.resolve_design(design)
         changes = {"design": d}
@@ -210,8 +211,9 @@ class WormEnv(gym.Env):
         self.max_lid_speed_m_s = _common.check_number("max_lid_speed_m_s", max_lid_speed_m_s,
                                                       0.0, 1e3, lo_open=True)
         if not isinstance(exclude_current_positions_from_observation, bool):
-            raise ValueError("exclude_current_positions_from_observation must be a bool, got "
-                             f"{exclude_current_positions_from_observation!r}")
+            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+                "exclude_current_positions_from_observation must be a bool, got "
+                f"{exclude_current_positions_from_observation!r}")
         self.exclude_positions = exclude_current_positions_from_observation
         if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
             raise ValueError(f"curve_resolution must be a CurveResolution or None, got "

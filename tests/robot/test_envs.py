@@ -14,8 +14,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hpam_robot  # noqa: F401  (registers the envs)
-from hpam_robot.envs import ENV_IDS, register_envs
-from hpam_robot.envs import _common
+from hpam_robot.envs import ENV_IDS, _common, register_envs
 from hpam_robot.gait import TravellingWave
 from hpam_robot.worm import WormConfig
 
@@ -67,7 +66,7 @@ def test_sync_and_async_vector_envs_agree(env_id):
         obs, _ = venv.reset(seed=[1, 2])
         traj = [obs]
         for a in actions:
-            obs, rew, term, trunc, info = venv.step(a.astype(np.float32))
+            obs, rew, _, _, info = venv.step(a.astype(np.float32))
             assert rew.shape == (2,) and np.all(np.isfinite(rew))
             assert "termination_reason" in info
             traj.append(obs)
@@ -101,7 +100,7 @@ def test_worm_leaving_the_pipe_terminates_with_reason():
     t = 0.0
     for _ in range(200):
         a = gait.command_kpa(t, 3) / env.unwrapped.p_kpa_max * 2 - 1
-        obs, r, term, trunc, info = env.step(a)
+        obs, _, term, trunc, info = env.step(a)
         t = info["time_s"]
         if term or trunc:
             break
@@ -166,7 +165,7 @@ def test_worm_baseline_gait_earns_a_positive_return():
         env.reset(seed=0)
         g, t, ret, done = TravellingWave(phase_lag=lag), 0.0, 0.0, False
         while not done:
-            _, r, term, trunc, info = env.step(g.command_kpa(t, 3) / 25.0 - 1.0)
+            _, _, term, trunc, info = env.step(g.command_kpa(t, 3) / 25.0 - 1.0)
             t, ret, done = info["time_s"], ret + info["reward_forward"], term or trunc
         rets.append(ret)
     assert rets[0] > 1.0 and rets[1] < -1.0  # mm
@@ -225,7 +224,7 @@ def test_bad_actions(env_id):
         env.step(np.full(n, np.nan))
     with pytest.raises(ValueError, match="action"):
         env.step(np.zeros(n + 1))
-    obs, *_ = env.step(np.full(n, 5.0))  # clipped to +1 = p_max
+    env.step(np.full(n, 5.0))  # clipped to +1 = p_max
     np.testing.assert_allclose(env.unwrapped._command, env.unwrapped.p_kpa_max)
 
 
@@ -283,9 +282,9 @@ def test_render_rgb_array():
     """In a subprocess: MUJOCO_GL must be set before mujoco is first imported."""
     probe = subprocess.run(
         [sys.executable, "-c", "import mujoco; c = mujoco.GLContext(16, 16); c.make_current()"],
-        env=_egl_env(), capture_output=True, text=True, timeout=60)
+        env=_egl_env(), capture_output=True, text=True, timeout=60, check=False)
     if probe.returncode != 0:
         pytest.skip(f"EGL offscreen rendering unavailable: {probe.stderr.strip()[-300:]}")
     res = subprocess.run([sys.executable, "-c", _RENDER_SCRIPT], env=_egl_env(),
-                         capture_output=True, text=True, timeout=120)
+                         capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and "RENDER-OK" in res.stdout, res.stderr[-2000:]
