@@ -4,6 +4,7 @@ What a recording holds (entity paths):
 
 - ``world/static``: the geoms welded to the world (the pipe), logged once, static;
 - ``world/bodies``: every other body's geoms as boxes/cylinders/spheres/capsules, per frame;
+- ``world/frames/<body>``: each moving body's transform (position, orientation) with its axes;
 - ``world/muscles/surface``: all muscles' rubber surfaces as one mesh, interpolated from a
   :class:`hpam_core.shapes.ShapeTable` at each muscle's contraction and pressure, placed between
   the two sites of its tendon; ``world/muscles/fibers``: their braids (both directions) as line
@@ -102,6 +103,7 @@ class SimRecorder:
         self._actions: list[tuple[float, np.ndarray]] = []
         self._rewards: list[tuple[float, float]] = []
         self._geom_buf: list[tuple[np.ndarray, np.ndarray]] = []
+        self._body_buf: list[tuple[np.ndarray, np.ndarray]] = []
         self._site_buf: list[tuple[np.ndarray, np.ndarray]] = []
         if fibers and (fibers_drawn < 2 or fibers_drawn % 2 or fibers_drawn > design.n_fibers):
             raise ValueError(f"fibers_drawn must be even, in [2, n_fibers = {design.n_fibers}], "
@@ -174,6 +176,12 @@ class SimRecorder:
         self._body_geoms = self._geoms(np.nonzero(~fixed)[0])
         self._body_ids = (np.concatenate(list(self._body_geoms.values()))
                           if self._body_geoms else np.zeros(0, int))
+        # rigid-body transforms of every moving body, as frames with axes under world/frames
+        self._moving = np.nonzero(m.body_weldid[np.arange(m.nbody)] != 0)[0]
+        self._frame_names = [m.body(int(b)).name or f"body{int(b)}" for b in self._moving]
+        for name in self._frame_names:
+            self.rec.log(f"world/frames/{name}", rr.TransformAxes3D(axis_length=0.01),
+                         static=True)
         self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._log_geom_shapes("world/static", self._geoms(world), with_pose=True)
         self._log_geom_shapes("world/bodies", self._body_geoms, with_pose=False)
@@ -246,6 +254,7 @@ class SimRecorder:
                                d.geom_xmat[self._body_ids].copy()))
         self._site_buf.append((d.site_xpos[self._sites].copy(),
                                d.site_xmat[self._sites[:, 0]].copy()))
+        self._body_buf.append((d.xpos[self._moving].copy(), d.xquat[self._moving].copy()))
 
     def maybe_frame(self, action=None, reward: float | None = None) -> bool:
         """Log a frame if one is due at ``fps`` frames per simulated second; True if logged."""
@@ -327,6 +336,12 @@ class SimRecorder:
                 kw.pop("quaternions")
             rec.send_columns(f"world/bodies/type{typ}", indexes=[times],
                              columns=arch.columns(**kw).partition(np.full(nf, g)))
+        bx = np.asarray([b[0] for b in self._body_buf])  # (frames, B, 3)
+        bq = np.asarray([b[1] for b in self._body_buf])[..., [1, 2, 3, 0]]  # wxyz -> xyzw
+        for j, name in enumerate(self._frame_names):
+            rec.send_columns(f"world/frames/{name}", indexes=[times],
+                             columns=rr.Transform3D.columns(translation=bx[:, j],
+                                                            quaternion=bq[:, j]))
         if self._actions:
             ta = rr.TimeColumn("sim_time", duration=np.array([a[0] for a in self._actions]))
             A = np.asarray([a[1] for a in self._actions])

@@ -38,7 +38,8 @@ def test_worm_recording_round_trip(tmp_path, worm_curves, design):
     chunks = list(RrdReader(str(path)).stream().to_chunks())
     paths = {str(c.entity_path) for c in chunks}
     for p in ("/world/muscles/surface", "/world/muscles/fibers", "/world/static/type6",
-              "/muscles/0/force_n", "/muscles/5/pressure_kpa", "/actions/0", "/reward"):
+              "/muscles/0/force_n", "/muscles/5/pressure_kpa", "/actions/0", "/reward",
+              "/world/frames/lid0", "/world/frames/lid6"):
         assert p in paths, p
     F = np.asarray(forces)
     assert F.shape[0] >= 25 and np.any(F > 0)
