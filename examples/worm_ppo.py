@@ -7,7 +7,8 @@ that hint and exits with status 0.
 Observations are normalised with ``VecNormalize`` (the raw ones mix m, m/s and kPa); training
 runs ``--envs`` worker processes (``SubprocVecEnv``; the env id ``hpam_robot.envs:hpam/Worm-v0``
 makes each worker import and register the envs itself). The deterministic policy is then
-evaluated for one episode next to the baseline gait of ``examples/worm_baseline.py``. PPO needs
+evaluated for one episode next to the baseline gait of ``examples/worm_baseline.py``. (Not run
+in this project's CI: stable-baselines3 is not installed there.) PPO needs
 far more than the default budget to crawl well: the default is a smoke run (minutes on 2 cores).
 
     .venv/bin/python examples/worm_ppo.py [--timesteps 20000] [--envs 2] [--seconds 4]
@@ -56,8 +57,7 @@ def main(argv=None) -> int:
     venv = make_vec_env(ENV_ID, n_envs=args.envs, seed=args.seed, env_kwargs=kw,
                         vec_env_cls=SubprocVecEnv if args.envs > 1 else None)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
-    steps_per_episode = round(args.seconds / 0.02)
-    model = PPO("MlpPolicy", venv, n_steps=min(1024, 2 * steps_per_episode), batch_size=64,
+    model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64,
                 gamma=0.99, learning_rate=3e-4, seed=args.seed, verbose=0)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
