@@ -35,6 +35,12 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
 - The pipe is a ring of ``n_wall_sides`` flat boxes per ``pipe_segment_m`` of length (MuJoCo
   collides a concave mesh as its convex hull), aligned so every pad faces the middle of a face.
   Only pads collide, and only with the wall.
+- Weight on the pipe floor (optional, ``floor_friction`` > 0; default 0: the worm floats): the
+  lids only slide along x, so gravity loads no contact, and a worm whose pads are clear of the
+  wall would glide without resistance. With ``floor_friction`` = mu_f, each lid k gets a Coulomb
+  friction mu_f * m_k * |g| against its world-frame axial motion (m_k: the lid's mass plus half
+  of each adjoining muscle's), as the fixed tendon ``floor{k}`` = sum_{j <= k} q_j (lid k's world
+  x) with that ``frictionloss``.
 
 Units: SI (m, kg, s, N); muscle designs in mm (hpam_core); pressures in kPa.
 """
@@ -108,6 +114,8 @@ class WormConfig:
                             the model, the same when only the timestep changes); else in
                             [2 timestep, 1]
     gravity                 (3,) m/s^2
+    floor_friction          Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]
+                            (0: no floor contact, the worm floats; see the module docstring)
     """
 
     design: MuscleDesign = field(default_factory=lambda: preset("table1-a60"))
@@ -132,6 +140,7 @@ class WormConfig:
     timestep_s: float = DEFAULT_TIMESTEP_S
     limit_timeconst_s: float = 0.0
     gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    floor_friction: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.design, MuscleDesign):
@@ -143,6 +152,7 @@ class WormConfig:
         _check("n_muscles", self.n_muscles, 1, 32, integer=True)
         _check("pipe_radius_m", self.pipe_radius_m, r, r + 0.5 * h, lo_open=True)
         _check("friction", self.friction, 0.0, 3.0)
+        _check("floor_friction", self.floor_friction, 0.0, 3.0)
         _check("lid_mass_kg", self.lid_mass_kg, 0.0, 10.0, lo_open=True)
         _check("muscle_mass_kg", self.muscle_mass_kg, 0.0, 10.0, lo_open=True)
         _check("lid_thickness_m", self.lid_thickness_m, 0.0, 0.1, lo_open=True)
@@ -352,6 +362,14 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
         eq.data = d
         eq.solref = [tc, 1.0]
         eq.solimp = _SOLIMP
+    if c.floor_friction > 0:  # weight on the floor: world-frame Coulomb friction of each lid
+        g = math.sqrt(sum(v * v for v in c.gravity))
+        for k in range(n + 1):
+            m_k = c.lid_mass_kg + 0.5 * c.muscle_mass_kg * ((k > 0) + (k < n))
+            ft = spec.add_tendon(name=f"floor{k}")
+            for j in range(k + 1):
+                ft.wrap_joint(f"lid{j}_x", 1.0)
+            ft.frictionloss = c.floor_friction * m_k * g
     # actuators muscle by muscle: [muscle k, pad k_0 .. pad k_{n_pads-1}], so the bank writes
     # all controls of a step in one contiguous block
     kp = c.pad_servo_n_per_m

@@ -33,6 +33,13 @@ class WormEnv(gym.Env):
     ``examples/worm_baseline.py``). Chamber pressures follow the commands through first-order
     valves of time constant ``valve_tau_s``.
 
+    The worm's weight rests on the pipe floor with Coulomb friction ``floor_friction`` (default
+    0.6; ``WormConfig.floor_friction``). Without it (``floor_friction=0``) nothing resists the
+    worm's axial motion while its pads are clear of the wall, and a gait that kicks the body
+    forward and then vents every muscle makes it glide ballistically: a black-box search finds
+    that at once (7x the baseline's return in 4 s, most of it gliding). With the floor friction
+    a glide stops within ~0.1 s and crawling is what pays.
+
     ## Action Space
 
     ``Box(-1, 1, (n,), float32)``: one normalised pressure command per muscle, tail (index 0) to
@@ -117,6 +124,7 @@ class WormEnv(gym.Env):
     | n_segments               | 6              | number of muscles n, in [1, 32] |
     | pipe_radius_m            | 0.030          | inner radius of the pipe (m), in (r, r + h_max / 2] |
     | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
+    | floor_friction           | 0.6            | Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]; None: worm_config's (WormConfig's default 0 floats the worm) |
     | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields |
     | timestep_s               | 1e-4           | physics timestep (s) (WormConfig's range) |
     | control_period_s         | None (0.02)    | seconds per env step, a multiple of timestep_s, in (0, 10] |
@@ -162,6 +170,7 @@ class WormEnv(gym.Env):
         n_segments: int | None = None,
         pipe_radius_m: float | None = None,
         friction: float | None = None,
+        floor_friction: float | None = 0.6,
         worm_config: WormConfig | None = None,
         timestep_s: float | None = None,
         control_period_s: float | None = None,
@@ -188,7 +197,7 @@ class WormEnv(gym.Env):
         if n_segments is not None:
             changes["n_muscles"] = _common.check_int("n_segments", n_segments, 1, 32)
         for name, value in (("pipe_radius_m", pipe_radius_m), ("friction", friction),
-                            ("timestep_s", timestep_s)):
+                            ("floor_friction", floor_friction), ("timestep_s", timestep_s)):
             if value is not None:
                 changes[name] = value
         config = base.with_(**changes)  # WormConfig validates (ValueError names the field)

@@ -288,3 +288,20 @@ def test_render_rgb_array():
     res = subprocess.run([sys.executable, "-c", _RENDER_SCRIPT], env=_egl_env(),
                          capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and "RENDER-OK" in res.stdout, res.stderr[-2000:]
+
+
+@pytest.mark.parametrize("floor_friction, glides", [(0.0, True), (0.6, False)])
+def test_floor_friction_stops_a_glide(floor_friction, glides):
+    """Without the worm's weight on the floor nothing stops a vented worm that moves."""
+    env = gym.make(WORM, n_segments=2, floor_friction=floor_friction, reset_noise_m=0.0)
+    u = env.unwrapped
+    env.reset(seed=0)
+    u.data.qvel[u._lid_dadr[0]] = 0.1  # the whole worm moves at 0.1 m/s, pads clear
+    for _ in range(10):  # 0.2 s vented
+        _, _, term, _, info = env.step(-np.ones(2))
+        assert not term
+    assert info["wall_force_n"].max() == 0.0
+    if glides:
+        assert info["x_velocity_m_s"] == pytest.approx(0.1, rel=1e-6)
+    else:
+        assert abs(info["x_velocity_m_s"]) < 1e-3
