@@ -275,6 +275,11 @@ class ArmEnv(gym.Env):
         self._command = np.zeros(m)
         self._target_fallback = False
 
+    @property
+    def target_m(self) -> NDArray:
+        """The current episode's target (m), a copy."""
+        return self._target.copy()
+
     def _check_target(self, t, name: str) -> NDArray:
         a = np.asarray(t, dtype=np.float64)
         if a.shape != (3,) or not np.all(np.isfinite(a)) or np.linalg.norm(a) > self.reach_m:

@@ -177,6 +177,7 @@ def test_arm_target_reward_and_success():
     obs, info = env.reset(seed=0)
     tip = obs[-9:-6]
     np.testing.assert_array_equal(obs[-6:-3], info["target_m"])
+    np.testing.assert_array_equal(u.target_m, info["target_m"])  # (read by RecordRerun)
     np.testing.assert_allclose(obs[-3:], info["target_m"] - tip)
     # a target at the resting tip: success, and the reward is the bonus minus a tiny distance
     _, info = env.reset(seed=0, options={"target_m": [0.0, 0.0, -u.config.length_m]})
