@@ -126,7 +126,7 @@ def search(quick: bool) -> None:
     gens, pop = (2, 4) if quick else (5, 8)
     print(f"\n== Gait search (CEM, {gens} generations x {pop}, AsyncVectorEnv x 4, Worm-v0 "
           f"6 segments, 4 s episodes) vs the hand-made baseline")
-    res = search_vs_baseline(generations=gens, population=pop, elite=max(2, pop // 3),
+    res = search_vs_baseline(generations=gens, population=pop, elite=max(2, 3 * pop // 8),
                              n_envs=4, log=lambda *a: None)
     g = res["best_gait"]
     print(f"{'policy':44} {'return seed 0':>14} {'held-out mean':>14} {'glide mm':>9}")

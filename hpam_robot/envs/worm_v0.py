@@ -125,7 +125,8 @@ class WormEnv(gym.Env):
     | pipe_radius_m            | 0.030          | inner radius of the pipe (m), in (r, r + h_max / 2] |
     | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
     | floor_friction           | 0.6            | Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]; None: worm_config's (WormConfig's default 0 floats the worm) |
-    | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields |
+    | pipe_ahead_m             | 2.0            | pipe beyond the head at the start (m), in [0, 100] (a fast gait covers < 1 m in 10 s); None: worm_config's |
+    | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields unless passed as None |
     | timestep_s               | 1e-4           | physics timestep (s) (WormConfig's range) |
     | control_period_s         | None (0.02)    | seconds per env step, a multiple of timestep_s, in (0, 10] |
     | frame_skip               | None           | physics steps per env step, in [1, 1e5] (instead of control_period_s) |
@@ -171,6 +172,7 @@ class WormEnv(gym.Env):
         pipe_radius_m: float | None = None,
         friction: float | None = None,
         floor_friction: float | None = 0.6,
+        pipe_ahead_m: float | None = 2.0,
         worm_config: WormConfig | None = None,
         timestep_s: float | None = None,
         control_period_s: float | None = None,
@@ -197,7 +199,8 @@ class WormEnv(gym.Env):
         if n_segments is not None:
             changes["n_muscles"] = _common.check_int("n_segments", n_segments, 1, 32)
         for name, value in (("pipe_radius_m", pipe_radius_m), ("friction", friction),
-                            ("floor_friction", floor_friction), ("timestep_s", timestep_s)):
+                            ("floor_friction", floor_friction), ("pipe_ahead_m", pipe_ahead_m),
+                            ("timestep_s", timestep_s)):
             if value is not None:
                 changes[name] = value
         config = base.with_(**changes)  # WormConfig validates (ValueError names the field)

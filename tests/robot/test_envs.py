@@ -94,7 +94,7 @@ def test_same_seed_same_actions_identical_observations(env_id):
 
 
 def test_worm_leaving_the_pipe_terminates_with_reason():
-    env = gym.make(WORM, n_segments=3, worm_config=WormConfig(pipe_ahead_m=0.002))
+    env = gym.make(WORM, n_segments=3, pipe_ahead_m=0.002)
     gait = TravellingWave(phase_lag=1 / 3)
     env.reset(seed=0)
     t = 0.0
@@ -306,3 +306,22 @@ def test_floor_friction_stops_a_glide(floor_friction, glides):
         assert info["x_velocity_m_s"] == pytest.approx(0.1, rel=1e-6)
     else:
         assert abs(info["x_velocity_m_s"]) < 1e-3
+
+
+def test_worm_config_passes_through_and_arguments_override_it():
+    cfg = WormConfig(n_muscles=3, lid_mass_kg=0.02, floor_friction=0.1, pipe_ahead_m=0.5)
+    u = gym.make(WORM, worm_config=cfg).unwrapped
+    assert u.config.lid_mass_kg == 0.02 and u.config.n_muscles == 3
+    assert u.config.floor_friction == 0.6 and u.config.pipe_ahead_m == 2.0  # env defaults
+    u = gym.make(WORM, worm_config=cfg, floor_friction=None, pipe_ahead_m=None,
+                 n_segments=4).unwrapped
+    assert u.config.floor_friction == 0.1 and u.config.pipe_ahead_m == 0.5
+    assert u.n == 4 and u.observation_space.shape == (5 * 4 + 2,)
+    assert u.action_space.shape == (4,)
+
+
+def test_make_vec():
+    venv = gym.make_vec(WORM, num_envs=2, vectorization_mode="sync", **SMALL[WORM])
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (2, 12)
+    venv.close()
