@@ -37,7 +37,7 @@ class WormEnv(gym.Env):
     0.6; ``WormConfig.floor_friction``). Without it (``floor_friction=0``) nothing resists the
     worm's axial motion while its pads are clear of the wall, and a gait that kicks the body
     forward and then vents every muscle makes it glide ballistically: a black-box search finds
-    that at once (7x the baseline's return in 4 s, most of it gliding). With the floor friction
+    that at once (~8x the baseline's return in 4 s, mostly gliding). With the floor friction
     a glide stops within ~0.1 s and crawling is what pays.
 
     ## Action Space
@@ -87,7 +87,7 @@ class WormEnv(gym.Env):
     x_c is the mean x of the lid centres (m); with the default weight 1 the forward term is the
     advance in mm, so the return of an episode is the distance crawled in mm minus the pressure
     cost. The pressure cost charges ``pressure_cost_weight`` (mm) per second of one muscle held at
-    full pressure (default 0.5: small next to the ~10 mm/s of a good gait). Both terms are in
+    full pressure (default 0.5: small next to the ~20 mm/s of the baseline gait). Both terms are in
     ``info``.
 
     ## Starting State
