@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign, preset
 
 from . import units
+from ._validate import check_range as _check
 from .actuator import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
 ARM_TIMESTEP_S = 1e-4
@@ -62,19 +63,6 @@ MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 
 N_PER_SEGMENT = 3
 """Muscles per segment."""
-
-
-def _check(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False) -> None:
-    if integer and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        br = "(" if lo_open else "["
-        raise ValueError(f"{name} must be in {br}{lo}, {hi}], got {value!r}")
 
 
 @dataclass(frozen=True)

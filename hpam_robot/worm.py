@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign, preset
 
 from . import units
+from ._validate import check_range as _check
 from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
 DEFAULT_TIMESTEP_S = 1e-4
@@ -70,19 +71,6 @@ DEFAULT_LIMIT_TIMECONST_S = 2e-4
 """solref time constant of fiber limits, contacts and equalities (= 2 x DEFAULT_TIMESTEP_S)."""
 
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-
-
-def _check(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False):
-    if integer and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        br = "(" if lo_open else "["
-        raise ValueError(f"{name} must be in {br}{lo}, {hi}], got {value!r}")
 
 
 @dataclass(frozen=True)
