@@ -89,7 +89,6 @@ def force_n(h_over_r: float, eps: float, p_kpa: float, r_mm: float = 10.0) -> fl
     if not 0.0 < e < 1.0:
         raise ValueError(f"eps must be in (0, 1), got {eps}")
     L = x * r_mm
-    h = L * (1.0 - e)
     R0 = equator_radius(x, r_mm)
 
     def resid(v):
