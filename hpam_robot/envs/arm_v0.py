@@ -376,7 +376,7 @@ class ArmEnv(gym.Env):
         cmd = _common.action_to_kpa(action, self.n_muscles, self.p_kpa_max)
         self._command[:] = cmd
         self.bank.set_command(cmd)
-        self.bank.step(self.frame_skip)
+        self.arm.step(self.frame_skip)  # the compiled loop when available
         mujoco.mj_forward(self.model, self.data)  # kinematics of the state reached (no lag)
         self._steps += 1
         reason = self._failure()
