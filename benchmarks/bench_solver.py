@@ -38,7 +38,7 @@ def timed(fn, repeat):
 
 def accuracy():
     print("== accuracy: straight fiber eps_max vs closed form (bending-free, t = 0)")
-    Ns = (11, 21, 31, 41, 61, 121, 241)
+    Ns = (11, 21, 30, 31, 41, 61, 121, 241)
     print(f"{'h/r':>4} {'N':>4} {'eps_max':>10} {'error':>11} {'err*(N-1)^2':>12} {'ms/solve':>9}")
     worst30 = 0.0
     for x in (1.0, 2.0, 4.0):
@@ -50,12 +50,12 @@ def accuracy():
             assert r.success, r.message
             err = r.eps - exact
             errs.append(err)
-            if N == 31:
+            if N == 30:
                 worst30 = max(worst30, abs(err))
             print(f"{x:>4g} {N:>4} {r.eps:>10.6f} {err:>11.3e} {err * (N - 1) ** 2:>12.5f} {1e3 * t:>9.2f}")
         order = -math.log(abs(errs[-1] / errs[-2])) / math.log((Ns[-1] - 1) / (Ns[-2] - 1))
         print(f"     observed order between N = {Ns[-2]} and {Ns[-1]}: {order:.3f} (expected 2)")
-    print(f"worst |error| at N = 31 (30 links): {worst30:.2e} (target <= 5e-4)")
+    print(f"worst |error| at N = 30 (the paper's N): {worst30:.2e} (target <= 5e-4)")
     print("\n== accurate mode: Richardson extrapolation over N (two solves)")
     print(f"{'h/r':>4} {'N pair':>9} {'error':>11} {'ms':>8}   vs N=241 {'error':>10} {'ms':>8}")
     for x in (1.0, 2.0, 4.0):
