@@ -615,7 +615,10 @@ def solve(
     With ``h_mm`` (mm) or ``eps`` (contraction, h = h_max (1 - eps)) the height is fixed
     (eq. 20 on); with neither, the height is free and the result is the maximum contraction.
     ``x0``: starting joints (N, 3) (e.g. a previous result's ``joints``; its height is moved to
-    the target). ``options``: ``tol``, ``ctol``, ``maxiter``, ``curv_tol`` (see DEFAULT_OPTIONS).
+    the target). ``options``: ``tol``, ``ctol``, ``maxiter``, ``curv_tol``, ``eig`` (see
+    DEFAULT_OPTIONS); ``light_check`` (newton, default True: gradient-only convergence checks
+    after a certified step from a near-converged point); ``jac`` ("2-point" or "exact") and
+    ``ftol`` (slsqp). Unknown options warn.
 
     Returns a :class:`SolveResult`; check ``success`` (a failed solve says why in ``message``).
 
@@ -637,7 +640,7 @@ def solve(
         opts[k] = v
     if method == "slsqp":
         # SLSQP stops on its own ftol; judge its stationarity at a tolerance it can reach
-        opts.setdefault("tol", 1e-6)
+        # (finite-difference gradients), unless the caller sets one
         opts["tol"] = (options or {}).get("tol", 1e-6)
         opts["ctol"] = (options or {}).get("ctol", 1e-8)
     prob = _Problem(design, p, h)
