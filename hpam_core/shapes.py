@@ -44,6 +44,21 @@ class ShapeTable:
         em = np.array([res[0].eps_max] + [r.eps_max for r in res])  # p = 0: as the lowest node
         return cls(design, np.concatenate([[0.0], p]), em, J)
 
+    @classmethod
+    def from_force_table(cls, table) -> ShapeTable:
+        """The fiber shapes a :class:`hpam_core.table.ForceTable` stored (built with
+        ``keep_joints=True``), on its own (u, p) nodes."""
+        if getattr(table, "joints", None) is None:
+            raise ValueError("the force table stores no fiber shapes: build it with "
+                             "keep_joints=True")
+        u = np.asarray(table.u_nodes)
+        if not np.allclose(u, np.arange(1, u.size + 1) / u.size):
+            raise ValueError("the force table's contraction nodes must be i / n_eps")
+        J = np.asarray(table.joints)
+        relaxed = np.broadcast_to(table.design.relaxed_joints(), (J.shape[0], 1) + J.shape[2:])
+        return cls(table.design, np.asarray(table.p_nodes_kpa), np.asarray(table.eps_max_nodes),
+                   np.concatenate([relaxed, J], axis=1))
+
     def joints_at(self, eps: np.ndarray, p_kpa: np.ndarray) -> np.ndarray:
         """Interpolated joints (n, N, 3) in mm for contractions eps (n,) and pressures p (n,);
         eps is clipped to [0, eps_max(p)] and p to the grid (drawing, not physics)."""

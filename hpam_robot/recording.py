@@ -82,11 +82,13 @@ class SimRecorder:
         Table 1 muscle triple the file and the time to write it.
     n_around : int
         Vertices around each muscle surface ring.
+    shapes : ShapeTable, optional
+        Where the muscle shapes come from (anything with ``joints_at(eps, p_kpa)``).
     """
 
     def __init__(self, path, model, data, bank, design, *, fps: float = 30.0, fibers: bool = True,
                  fibers_drawn: int = 12, n_around: int = 16, p_kpa_max: float | None = None,
-                 application_id: str = "hpam") -> None:
+                 shapes=None, application_id: str = "hpam") -> None:
         if not (math.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be > 0 frames per simulated second, got {fps!r}")
         self.model, self.data, self.bank, self.design = model, data, bank, design
@@ -94,7 +96,9 @@ class SimRecorder:
         self.fibers = fibers
         self.n_around = int(n_around)
         pmax = float(p_kpa_max if p_kpa_max is not None else bank.curves.p_kpa_max)
-        self.shapes = shape_table(design, pmax)
+        # fiber shapes over (eps, p): given (e.g. ShapeTable.from_force_table of a table built
+        # with keep_joints=True), or built once per design in this process
+        self.shapes = shapes if shapes is not None else shape_table(design, pmax)
         self._ctx = atomic_recording(path, application_id)
         self.rec = self._ctx.__enter__()
         self.path = Path(path)

@@ -48,3 +48,18 @@ def test_interrupted_recording_leaves_nothing(tmp_path):
     with pytest.raises(ValueError, match=".rrd"):
         with atomic_recording(tmp_path / "x.txt"):
             pass
+
+
+def test_shapes_from_a_force_table_match_its_stored_joints():
+    from hpam_core.shapes import ShapeTable
+    from hpam_core.table import ForceTable
+
+    d = preset("table1-a60").with_(n_joints=10)
+    t = ForceTable.build(d, n_p=3, n_eps=4, keep_joints=True, executor=None)
+    s = ShapeTable.from_force_table(t)
+    # at a node (p node 2, u node 3) the interpolation returns the stored joints exactly
+    p = t.p_nodes_kpa[2]
+    eps = t.eps_max_nodes[2] * t.u_nodes[2] ** 2
+    np.testing.assert_allclose(s.joints_at([eps], [p])[0], t.joints[2, 2], atol=1e-9)
+    with pytest.raises(ValueError, match="keep_joints"):
+        ShapeTable.from_force_table(ForceTable.build(d, n_p=3, n_eps=4, executor=None))
