@@ -21,8 +21,8 @@ therefore explicit: the timestep must resolve it (see ``benchmarks/bench_worm.py
 The table lookup
 ----------------
 A :class:`hpam_core.table.ForceTable` lookup is accurate but costs ~30 us a call (bicubic cells,
-input checks), about a whole physics step of the worm. :class:`MuscleCurves` samples any object with the :class:`ForceLookup` ``lookup`` method
-once, on a uniform (eps, p) grid, and the bank interpolates that grid bilinearly: a fixed dozen
+input checks), about a whole physics step of the worm. :class:`MuscleCurves` samples any object
+with the :class:`ForceLookup` ``lookup`` method once, on a uniform (eps, p) grid, and the bank interpolates that grid bilinearly: a fixed dozen
 numpy operations over all muscles (no per-muscle Python loop), a few microseconds in total. With
 the default grid the bilinear values agree with the table to ~1e-4 relative away from eps -> 0
 (``tests/robot/test_actuator.py``).
