@@ -243,6 +243,22 @@ def _certify(W, J, scale):
     return None, 0.0
 
 
+def _first_order(prob: _Problem, P: np.ndarray, G: np.ndarray):
+    """Constraints c, their Jacobian J on the free variables, the Cholesky factor of J J^T,
+    least-squares multipliers (grad g + J^T lam = 0), the relative stationarity, the relative
+    link residual and the gradient scale; None if J J^T is singular."""
+    c, Jf = prob.cons(P)
+    Gx = G[prob.cols]
+    J = Jf[:, prob.cols]
+    JJt = _chol(J @ J.T)
+    if JJt is None:
+        return None
+    lam = -_cho_solve(JJt, J @ Gx)
+    gscale = max(np.max(np.abs(Gx)), 1e-300)
+    stat = np.max(np.abs(Gx + J.T @ lam)) / gscale
+    return c, J, JJt, lam, stat, np.max(np.abs(c)) / prob.L, gscale
+
+
 def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
     tol, ctol, maxit = opts["tol"], opts["ctol"], opts["maxiter"]
     cols = prob.cols
@@ -267,37 +283,21 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
         if not np.isfinite(f):
             status = 4
             break
-        if light:
-            G = -Gp.ravel()
-            c, Jf = prob.cons(P)
-            J = Jf[:, cols]
-            JJt = _chol(J @ J.T)
-            if JJt is not None:
-                lam = -_cho_solve(JJt, J @ G[cols])
-                gscale = max(np.max(np.abs(G[cols])), 1e-300)
-                stat = np.max(np.abs(G[cols] + J.T @ lam)) / gscale
-                cres = np.max(np.abs(c)) / prob.L
-                lam_b = lam[prob.N - 1 :]
-                if stat <= tol and cres <= ctol and not np.any(lam_b > 1e-7 * gscale):
-                    info = dict(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=prev[2], J=J,
-                                certified=True)
-                    status = 0
-                    break
-            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2)  # not yet: a full iteration
-        prev = None
         G = -Gp.ravel()
-        c, Jf = prob.cons(P)
-        Gx = G[cols]
-        J = Jf[:, cols]
-        JJt = _chol(J @ J.T)  # links of length L are never parallel in a valid chain
-        if JJt is None:
+        fo = _first_order(prob, P, G)
+        if fo is None:  # links of length L are never parallel in a valid chain
             status = 4
             break
-        lam = -_cho_solve(JJt, J @ Gx)
-        resid = Gx + J.T @ lam
-        gscale = max(np.max(np.abs(Gx)), 1e-300)
-        stat = np.max(np.abs(resid)) / gscale
-        cres = np.max(np.abs(c)) / prob.L
+        c, J, JJt, lam, stat, cres, gscale = fo
+        if light:
+            if stat <= tol and cres <= ctol and not np.any(lam[prob.N - 1 :] > 1e-7 * gscale):
+                info = dict(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=prev[2], J=J,
+                            certified=True)
+                status = 0
+                break
+            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2)  # not yet: a full iteration
+        prev = None
+        Gx = G[cols]
         W = prob.lagrangian_hessian(-Hp, lam)
         wscale = max(np.max(np.abs(np.diag(W))), 1e-300)
         Lc, rho = _certify(W, J, wscale)
