@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_target
 from .geometry import fiber_strips, surface_mesh
 from .sweep import SweepResult
 
@@ -23,25 +23,17 @@ def atomic_recording(path: str | os.PathLike, application_id: str = "hpam"):
     """Yield a RecordingStream that saves to a temporary file, renamed to ``path`` on success."""
     import rerun as rr
 
-    path = Path(path)
-    if path.suffix != ".rrd":
+    if Path(path).suffix != ".rrd":
         raise ValueError(f"recording path must end in .rrd, got {str(path)!r}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
-    rec = rr.RecordingStream(application_id)
-    try:
-        rec.save(tmp)
-        yield rec
-        rec.flush()
-        rec.disconnect()
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(Exception):
-            rec.disconnect()
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    with atomic_target(path) as tmp:
+        rec = rr.RecordingStream(application_id)
+        try:
+            rec.save(str(tmp))
+            yield rec
+            rec.flush()
+        finally:
+            with contextlib.suppress(Exception):
+                rec.disconnect()
 
 
 def log_muscle(rec, entity: str, joints: np.ndarray, n_fibers: int, *, n_around: int = 48,

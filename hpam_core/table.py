@@ -43,7 +43,6 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor
@@ -52,6 +51,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import atomic_write
 from .design import MuscleDesign
 from .result import ConvergenceError
 
@@ -524,25 +524,12 @@ class ForceTable:
         """Write the table to ``path`` (.npz; no pickled objects) atomically: a temporary file in
         the same directory, then ``os.replace``. Returns the path."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         meta = dict(self.meta)
         meta["content_hash"] = self.content_hash
         arrays = dict(self._arrays())
         arrays["meta_json"] = np.array(json.dumps(meta, sort_keys=True))
-        fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.savez_compressed(f, **arrays)
-                f.flush()
-                os.fsync(f.fileno())
-            os.chmod(tmp, 0o644)  # mkstemp makes 0600; a table is not a secret
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except FileNotFoundError:
-                pass
-            raise
+        with atomic_write(path) as f:
+            np.savez_compressed(f, **arrays)
         return path
 
     @classmethod

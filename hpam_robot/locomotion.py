@@ -60,13 +60,15 @@ class Trajectory:
         return float(c[-1] - c[0])
 
     def save(self, path: str | Path) -> Path:
-        """Write the arrays (and ``meta`` as JSON) to an .npz file."""
+        """Write the arrays (and ``meta`` as JSON) to an .npz file, atomically."""
         import json
 
+        from hpam_core.atomic import atomic_write
+
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
         arrays = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "meta"}
-        np.savez_compressed(path, meta_json=np.array(json.dumps(self.meta)), **arrays)
+        with atomic_write(path) as f:  # never a half-written file
+            np.savez_compressed(f, meta_json=np.array(json.dumps(self.meta)), **arrays)
         return path
 
     @classmethod
