@@ -2,7 +2,8 @@
 
 Simulates 10 s (default), prints the forward speed (mm/s), the advance per wave cycle (mm, muscle
 strokes, body lengths) and the slip, and writes the sampled trajectory to
-``out/worm_trajectory.npz`` (load it with ``hpam_robot.locomotion.Trajectory.load``).
+``out/worm_trajectory.npz`` (load it with ``hpam_robot.locomotion.Trajectory.load``) and, with
+``--rrd FILE``, a Rerun recording of the run.
 
     .venv/bin/python examples/worm_gait.py [--duration 10] [--period 1] [--lag 0.1667]
                                           [--duty 0.3333] [--pressure 50] [--out PATH]
@@ -53,8 +54,6 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     traj = simulate(worm, gait, args.duration, recorder=recorder)
     wall = time.perf_counter() - t0
-    if recorder is not None:
-        print(f"recording -> {recorder.close()} (open it with: hpam replay {args.rrd})")
     s = summarize(traj, gait.period_s)
     c = worm.config
     print(f"worm: {c.n_muscles} x {args.preset} muscles (h_max {design.h_max_mm:g} mm), body "
@@ -71,6 +70,8 @@ def main(argv=None) -> int:
           f"{s.reference_advance_mm:.2f} mm, slip {s.slip:.1%})")
     path = traj.save(args.out)
     print(f"trajectory ({traj.t_s.size} samples) -> {path}")
+    if recorder is not None:
+        print(f"recording -> {recorder.close()} (open it with: hpam replay {args.rrd})")
     return 0
 
 
