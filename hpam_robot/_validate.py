@@ -1,4 +1,4 @@
-"""Argument checks shared by the robot configs: errors name the field and its allowed range."""
+"""Argument checks shared by the robot configs and envs: errors name the field and its range."""
 
 from __future__ import annotations
 
@@ -7,16 +7,31 @@ import math
 import numpy as np
 
 
-def check_range(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False) -> None:
-    """Raise ValueError unless ``value`` is a finite number (an integer if ``integer``) in
-    [lo, hi] (or (lo, hi] with ``lo_open``)."""
-    if integer and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+def check_number(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
+    """``float(value)`` if finite and within the bounds, else ValueError naming ``name``."""
+    br = ("(" if lo_open else "[", ")" if hi_open else "]")
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}") from None
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        br = "(" if lo_open else "["
-        raise ValueError(f"{name} must be in {br}{lo}, {hi}], got {value!r}")
+        raise ValueError(f"{name} must be a number in {br[0]}{lo}, {hi}{br[1]}, got {value!r}") \
+            from None
+    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+    if isinstance(value, bool) or not ok:
+        raise ValueError(f"{name} must be in {br[0]}{lo}, {hi}{br[1]}, got {value!r}")
+    return v
+
+
+def check_int(name: str, value, lo: int, hi: int) -> int:
+    """``int(value)`` if an integer (not a bool) in [lo, hi], else ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
+        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
+    return int(value)
+
+
+def check_range(name: str, value, lo: float, hi: float, *, lo_open=False, integer=False) -> None:
+    """The config form: an integer in [lo, hi] if ``integer``, else a number in [lo, hi] (or
+    (lo, hi] with ``lo_open``)."""
+    if integer:
+        check_int(name, value, lo, hi)
+    else:
+        check_number(name, value, lo, hi, lo_open=lo_open)

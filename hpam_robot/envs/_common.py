@@ -10,13 +10,14 @@ process to need a table that is not shipped builds it.
 
 from __future__ import annotations
 
-import math
 import threading
 from collections.abc import Mapping
 
 import numpy as np
 
 from hpam_core import MuscleDesign, preset
+
+from .._validate import check_int, check_number  # noqa: F401 (re-exported)
 
 _LOCK = threading.Lock()
 _TABLES: dict[tuple, object] = {}
@@ -73,26 +74,6 @@ def shared_curves(kind: str, key_extra, table_key: tuple, make):
 def cache_info() -> dict:
     """Number of tables and curve sets held by the process-wide cache."""
     return {"tables": len(_TABLES), "curves": len(_CURVES)}
-
-
-def check_number(name: str, value, lo: float, hi: float, *, lo_open=False, hi_open=False) -> float:
-    """``float(value)`` if finite and within the bounds, else ValueError naming ``name``."""
-    br = ("(" if lo_open else "[", ")" if hi_open else "]")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number in {br[0]}{lo}, {hi}{br[1]}, got {value!r}") \
-            from None
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
-    if isinstance(value, bool) or not ok:
-        raise ValueError(f"{name} must be in {br[0]}{lo}, {hi}{br[1]}, got {value!r}")
-    return v
-
-
-def check_int(name: str, value, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not lo <= value <= hi:
-        raise ValueError(f"{name} must be an integer in [{lo}, {hi}], got {value!r}")
-    return int(value)
 
 
 def frame_skip_of(control_period_s, frame_skip, timestep_s: float) -> int:
