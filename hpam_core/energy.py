@@ -264,9 +264,10 @@ _QMAP = np.array([0, 0, 1, 2, 2, 3])  # Cartesian column (x_a, y_a, z_a, x_b, y_
 
 
 @functools.lru_cache(maxsize=64)
-def _scatter_index(N: int):
-    """Flat indices into a (3N, 3N) matrix of per-link 6x6 blocks (link k at joints k, k+1) and
-    of link-pair blocks (links k, k+1 at joints k..k+2, stored as 6x6 at rows 3k, cols 3k+3)."""
+def _scatter_index(N: int, nb: int):
+    """Flat indices for ``nb`` problems of N joints: the gradient entries of per-link 6-vectors
+    (link k at joints k, k+1), and the (3N, 3N) Hessian entries of per-link 6x6 blocks followed
+    by those of link-pair blocks (links k, k+1: rows 3k, cols 3k + 3) and their transposes."""
     n3 = 3 * N
     off = np.arange(6)
     k = np.arange(N - 1)
@@ -279,7 +280,14 @@ def _scatter_index(N: int):
     pair = (rows * n3 + cols).ravel()
     pair_t = (cols * n3 + rows).ravel()
     glink = (3 * k[:, None] + off[None, :]).ravel()
-    return link, pair, pair_t, glink
+    gbase = n3 * np.arange(nb)[:, None]
+    hbase = n3 * n3 * np.arange(nb)[:, None]
+    out = ((glink[None] + gbase).ravel(), (link[None] + hbase).ravel(),
+           np.concatenate([(link[None] + hbase).ravel(), (pair[None] + hbase).ravel(),
+                           (pair_t[None] + hbase).ravel()]))
+    for a in out:
+        a.setflags(write=False)
+    return out
 
 
 def _link_blocks_cartesian(P, r, gq, Hq):
@@ -308,39 +316,37 @@ def _link_blocks_cartesian(P, r, gq, Hq):
 
 
 def _assemble(N, batch, g6, H6, bend_g, bend_H):
-    """Scatter per-link blocks into a joint gradient (..., N, 3) and Hessian (..., 3N, 3N)."""
-    link, pair, pair_t, glink = _scatter_index(N)
+    """Scatter per-link blocks into a joint gradient (..., N, 3) and Hessian (..., 3N, 3N).
+
+    ``g6``, ``H6``: derivatives of f per link (owned, modified in place); ``bend_g``, ``bend_H``:
+    derivatives of the bending energy over link vectors, which f subtracts."""
     nb = int(np.prod(batch, dtype=int))
+    gidx, hlink, hall = _scatter_index(N, nb)
     if bend_g is not None:
-        g6 = g6.copy()
-        g6[..., :3] -= bend_g
-        g6[..., 3:] += bend_g
+        # d_k = P_{k+1} - P_k: joint k gets -dE/dd_k, joint k+1 gets +dE/dd_k; f has -E
+        g6[..., :3] += bend_g
+        g6[..., 3:] -= bend_g
     gsz = 3 * N
-    gidx = (glink[None, :] + gsz * np.arange(nb)[:, None]).ravel()
     g = np.bincount(gidx, g6.ravel(), minlength=nb * gsz).reshape(batch + (N, 3))
     if H6 is None:
         return g, None
-    hsz = gsz * gsz
-    base = hsz * np.arange(nb)[:, None]
-    idx = [(link[None, :] + base).ravel()]
-    if bend_H is not None:
-        D, S = bend_H
-        H6 = H6.copy()
-        H6[..., :3, :3] += D
-        H6[..., 3:, 3:] += D
-        H6[..., :3, 3:] -= D
-        H6[..., 3:, :3] -= D
-        # link k and link k+1: d_k = P_{k+1} - P_k, so signs (-, +) over each link's joints
-        M = np.empty(S.shape[:-2] + (6, 6))
-        M[..., :3, :3] = S
-        M[..., 3:, 3:] = S
-        M[..., :3, 3:] = -S
-        M[..., 3:, :3] = -S
-        vals = [H6.ravel(), M.ravel(), M.ravel()]
-        idx += [(pair[None, :] + base).ravel(), (pair_t[None, :] + base).ravel()]
-    else:
-        vals = [H6.ravel()]
-    H = np.bincount(np.concatenate(idx), np.concatenate(vals), minlength=nb * hsz)
+    if bend_H is None:
+        H = np.bincount(hlink, H6.ravel(), minlength=nb * gsz * gsz)
+        return g, H.reshape(batch + (gsz, gsz))
+    D, S = bend_H
+    H6[..., :3, :3] -= D
+    H6[..., 3:, 3:] -= D
+    H6[..., :3, 3:] += D
+    H6[..., 3:, :3] += D
+    # links k and k+1 (signs (-, +) over each link's joints), with f's minus sign
+    M = np.empty(S.shape[:-2] + (6, 6))
+    M[..., :3, :3] = S
+    M[..., 3:, 3:] = S
+    M[..., :3, 3:] = -S
+    M[..., 3:, :3] = -S
+    M *= -1.0
+    Mr = M.ravel()
+    H = np.bincount(hall, np.concatenate([H6.ravel(), Mr, Mr]), minlength=nb * gsz * gsz)
     return g, H.reshape(batch + (gsz, gsz))
 
 
@@ -361,26 +367,23 @@ def objective(
     r = np.hypot(P[..., 0], P[..., 1])
     z = P[..., 2]
     ra, rb, za, zb = r[..., :-1], r[..., 1:], z[..., :-1], z[..., 1:]
-    v, gv, Hv = _volume_link(ra, za, rb, zb, order)
+    v, gq, Hq = _volume_link(ra, za, rb, zb, order)  # gq, Hq owned: scaled in place
     f = p * np.sum(v, -1)
     if order >= 1:
-        gq = p[..., None, None] * gv
-        Hq = p[..., None, None, None] * Hv if order >= 2 else None
+        gq *= p[..., None, None]
+    if order >= 2:
+        Hq *= p[..., None, None, None]
     if design.has_rubber:
         er, ger, Her = _rubber_link(ra, za, rb, zb, k, design.stretch, order)
         f = f - np.sum(er, -1)
         if order >= 1:
-            gq = gq - ger
+            gq -= ger
         if order >= 2:
-            Hq = Hq - Her
+            Hq -= Her
     bg = bH = None
     if design.has_bending:
-        eb, bg, bH = _bending(P, k, order)
+        eb, bg, bH = _bending(P, k, order)  # derivatives of E_fiber; f subtracts them
         f = f - eb
-        if bg is not None:
-            bg = -bg
-        if bH is not None:
-            bH = (-bH[0], -bH[1])
     if order == 0:
         return f, None, None
     g6, H6 = _link_blocks_cartesian(P, r, gq, Hq)
