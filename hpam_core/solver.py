@@ -375,7 +375,12 @@ def _newton(prob: _Problem, x0: np.ndarray, opts: dict):
         dphi = min(Gx @ d - mu * csum, 0.0)
         alpha = 1.0
         accepted = False
-        for ls in range(40):
+        if newton_step is not None and stat <= 1e-4 and cres <= 1e-6:
+            # inside the region of quadratic convergence a certified Newton step is taken whole;
+            # the next iteration's check verifies it (and falls back to full iterations)
+            xt = x + d
+            accepted = True
+        for ls in range(0 if accepted else 40):
             xt = x + alpha * d
             gt = prob.value(xt)
             if np.isfinite(gt):
