@@ -34,7 +34,7 @@ from .result import STATUS_MESSAGES, ConvergenceError, SolveResult
 
 DEFAULT_OPTIONS = {
     "tol": 1e-9,  # stationarity, relative to max |grad f|
-    "ctol": 1e-10,  # link length residual, relative to L
+    "ctol": 1e-9,  # link length residual, relative to L (2e-9 mm on a 2 mm link)
     "maxiter": 200,
     "curv_tol": 1e-9,  # tangent-space eigenvalue (relative) above which a point is a saddle
     "eig": False,  # report the tangent-space eigenvalue (costs one eigen-decomposition)
