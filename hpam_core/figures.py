@@ -18,6 +18,10 @@ bending off (``FIG_DESIGN_KW``): the paper gives no pressure for Figs. 10-11, i.
 not depend on p, which holds for t = 0 only without bending; with the default fibers on, bending
 dominates at 1 kPa for r = 10 mm muscles (e.g. eps_max 0.9 % instead of ~13 % at h/r = 1,
 alpha = 0). Pass ``fiber_bending=True`` to the data functions to see that.
+
+The prototype of Figs. 15-16 (t = 1 mm, so the rubber counts) is computed with the paper's own
+meridional stretch, eq. (12) (``PROTOTYPE_STRETCH = "paper"``), as the paper computed it; the
+library's default arc-length measure gives eps_max 0.2258 instead of 0.2217 at 50 kPa.
 """
 
 from __future__ import annotations
@@ -161,9 +165,17 @@ def fig12_cases(p_kpa: float = FIG12_P_KPA, r_mm: float = 10.0, **design_kw):
     return a, b
 
 
+PROTOTYPE_STRETCH = "paper"
+
+
+def prototype_design(alpha_deg: float, stretch: str = PROTOTYPE_STRETCH):
+    """The Table 1 prototype (r = 25, h_max = 50, t = 1, N = 30) with the paper's eq. (12)."""
+    return preset("table1-a60").with_(alpha_deg=float(alpha_deg), stretch=stretch)
+
+
 def prototype_cases(alpha_deg: float, pressures: Sequence[float] = PROTOTYPE_PRESSURES_KPA):
     """The Table 1 prototype (r = 25, h_max = 50, t = 1, N = 30) at several pressures."""
-    d = preset("table1-a60").with_(alpha_deg=float(alpha_deg))
+    d = prototype_design(alpha_deg)
     return [(f"{p:g} kPa", d, float(p)) for p in pressures]
 
 
@@ -173,7 +185,7 @@ def prototype_comparison(alphas_deg: Sequence[float] = (60.0, 90.0), p_kpa: floa
     eps = 0) of the prototype at ``p_kpa``, beside the paper's measurements (alpha = 60 deg)."""
     rows = []
     for a in alphas_deg:
-        d = preset("table1-a60").with_(alpha_deg=float(a))
+        d = prototype_design(a)
         em = solve(d, p_kpa)
         F = {e: solve(d, p_kpa, eps=e).force_n for e in eps_initial}
         row = {"alpha_deg": float(a), "p_kpa": p_kpa, "eps_max": em.eps, "r_max_mm": em.r_max_mm,

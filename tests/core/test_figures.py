@@ -57,6 +57,7 @@ def test_prototype_cases_are_the_table1_designs():
     cases = prototype_cases(90.0, (10.0, 50.0))
     d = cases[0][1]
     assert (d.r_mm, d.h_max_mm, d.alpha_deg, d.t_mm, d.n_joints) == (25.0, 50.0, 90.0, 1.0, 30)
+    assert d.stretch == "paper"  # the paper's eq. (12), as the paper computed these curves
     assert [c[2] for c in cases] == [10.0, 50.0]
 
 
