@@ -25,12 +25,13 @@ def run(args: argparse.Namespace) -> int:
     path = Path(args.file)
     if not path.is_file():
         raise ValueError(f"file {str(path)!r} does not exist")
-    cmd = [sys.executable, "-m", "rerun", str(path)]
+    exe = Path(sys.executable).with_name("rerun")  # the viewer CLI that rerun-sdk installs
+    cmd = ([str(exe)] if exe.is_file() else [sys.executable, "-m", "rerun"]) + [str(path)]
     if not has_display():
         print(
             f"no display here (DISPLAY/WAYLAND_DISPLAY unset). On a machine with a screen run:\n"
             f"  rerun {path}        (the viewer ships with: pip install rerun-sdk)\n"
-            f"or serve it to a browser from here with:\n  {' '.join(cmd)} --web-viewer"
+            f"or serve it to a browser from here with:\n  {' '.join(cmd)} --serve-web"
         )
         return 0
     return subprocess.call(cmd)
