@@ -20,28 +20,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from hpam_core import preset
 from hpam_core.table import get_table
 from hpam_robot.arm import ARM_TIMESTEP_S, Arm, ArmConfig, arm_curves
+from hpam_robot.stress import random_pressure_run
 
 
 def random_run(arm: Arm, n_steps: int, rng: np.random.Generator, control_steps: int,
                bang_bang: bool = False) -> dict:
-    d = arm.data
-    pmax = arm.p_kpa_max
-    out = {"finite": True, "stretch": 0.0, "ke": 0.0, "energy": 0.0}
-    t0 = time.perf_counter()
-    for _ in range(max(1, n_steps // control_steps)):
-        cmd = pmax * (rng.random(arm.n_muscles) < 0.5) if bang_bang else \
-            rng.uniform(0, pmax, arm.n_muscles)
-        arm.set_pressures(cmd)
-        arm.step(control_steps)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            out["finite"] = False
-            break
-        out["stretch"] = max(out["stretch"], arm.stretch_max())
-        out["ke"] = max(out["ke"], arm.kinetic_energy_j())
-        out["energy"] = max(out["energy"], abs(arm.energy_j()))
-    out["seconds"] = time.perf_counter() - t0
-    out["warnings"] = int(sum(d.warning[i].number for i in range(len(d.warning))))
-    return out
+    r = random_pressure_run(arm.bank, n_steps, rng, control_steps=control_steps,
+                            bang_bang=bang_bang, step=arm.step)
+    return vars(r)
 
 
 def bending_table(cv) -> None:

@@ -22,34 +22,14 @@ from hpam_core.table import get_table
 from hpam_robot import units
 from hpam_robot.gait import TravellingWave
 from hpam_robot.locomotion import simulate, summarize
+from hpam_robot.stress import random_pressure_run
 from hpam_robot.worm import DEFAULT_TIMESTEP_S, Worm, WormConfig, wall_force_n, worm_curves
-
-
-def energy_bound_j(worm: Worm) -> float:
-    c = worm.bank.curves
-    e = np.linspace(0.0, c.eps_hi, 2001)
-    return worm.n * float(np.trapezoid(c.force_n(e, c.p_kpa_max), e)) * c.h_max_m
 
 
 def random_run(worm: Worm, n_steps: int, rng: np.random.Generator, control_steps: int,
                bang_bang: bool = False) -> dict:
-    d, bank = worm.data, worm.bank
-    h = worm.config.h_max_m
-    pmax = bank.curves.p_kpa_max
-    out = {"finite": True, "stretch": 0.0, "ke": 0.0}
-    t0 = time.perf_counter()
-    for _ in range(max(1, n_steps // control_steps)):
-        cmd = pmax * (rng.random(worm.n) < 0.5) if bang_bang else rng.uniform(0, pmax, worm.n)
-        bank.set_command(cmd)
-        bank.step(control_steps)
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            out["finite"] = False
-            break
-        out["stretch"] = max(out["stretch"], float(d.ten_length[bank.tendon_ids].max()) / h - 1)
-        out["ke"] = max(out["ke"], float(d.energy[1]))
-    out["seconds"] = time.perf_counter() - t0
-    out["warnings"] = int(sum(d.warning[i].number for i in range(len(d.warning))))
-    return out
+    return vars(random_pressure_run(worm.bank, n_steps, rng, control_steps=control_steps,
+                                    bang_bang=bang_bang))
 
 
 def timestep_study(table, quick: bool) -> None:
@@ -191,7 +171,7 @@ def long_stability(table, quick: bool) -> None:
         r = random_run(w, n, np.random.default_rng(2024), 100, **kw)
         print(f"{name:10} finite {r['finite']}, MuJoCo warnings {r['warnings']}, max stretch past "
               f"h_max {r['stretch']:.2e} (limit 5e-3), max kinetic energy {r['ke']:.3e} J "
-              f"(bound: one full stroke of every muscle {energy_bound_j(w):.3f} J), "
+              f"(bound: one full stroke of every muscle {w.bank.work_bound_j():.3f} J), "
               f"{r['seconds']:.1f} s wall")
 
 

@@ -416,6 +416,17 @@ class MuscleBank:
         """Muscle forces F >= 0 (N) applied in the last step, a copy."""
         return -self.output[:, 0]
 
+    def stretch_max(self) -> float:
+        """Largest L / h_max - 1 over the muscles (> 0: a muscle stretched past h_max)."""
+        return float(self.data.ten_length[self.tendon_ids].max()) / self.curves.h_max_m - 1.0
+
+    def work_bound_j(self) -> float:
+        """Work of one full contraction of every muscle at the largest pressure (J): an upper
+        bound for the kinetic energy the muscles can pump in from rest in one stroke."""
+        c = self.curves
+        e = np.linspace(0.0, c.eps_hi, 2001)
+        return self.n * float(np.trapezoid(c.force_n(e, c.p_kpa_max), e)) * c.h_max_m
+
     def aux_value(self, field: str) -> NDArray:
         """The last value (n,) of an auxiliary output, a copy."""
         try:

@@ -479,7 +479,7 @@ class Arm:
 
     def stretch_max(self) -> float:
         """Largest L / h_max - 1 over the muscles (> 0: stretched past h_max)."""
-        return float(self.data.ten_length[self.bank.tendon_ids].max()) / self.config.h_max_m - 1
+        return self.bank.stretch_max()
 
     def energy_j(self) -> float:
         """Kinetic + potential (joint springs, gravity) energy (J); valid after a step or
@@ -493,9 +493,7 @@ class Arm:
     def energy_bound_j(self) -> float:
         """Work of one full contraction of every muscle at the table's largest pressure (J): an
         upper bound for the kinetic energy the muscles can pump in from rest in one stroke."""
-        c = self.bank.curves
-        e = np.linspace(0.0, c.eps_hi, 2001)
-        return self.n_muscles * float(np.trapezoid(c.force_n(e, c.p_kpa_max), e)) * c.h_max_m
+        return self.bank.work_bound_j()
 
     def muscle_directions(self) -> NDArray:
         """Unit horizontal vectors (3, 3), world frame, from the arm's axis towards muscles 0, 1, 2

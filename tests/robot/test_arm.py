@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from hpam_robot.arm import MODELS_DIR, Arm, ArmConfig, arm_curves, build_spec, write_mjcf
+from hpam_robot.stress import random_pressure_run
 
 SETTLE_S = 0.4  # ideal valves: the tip is within ~0.01 mm of its steady position after this
 
@@ -165,44 +166,23 @@ def test_reset_noise_is_seeded(arm):
     assert b[0] != 99.0  # fresh copies
 
 
-def run_random(arm, n_steps, rng, *, control_steps=50, bang_bang=False):
-    """Random commands every ``control_steps`` physics steps; returns the worst figures."""
-    d = arm.data
-    pmax = arm.p_kpa_max
-    worst_stretch, worst_ke, finite = 0.0, 0.0, True
-    for _ in range(n_steps // control_steps):
-        if bang_bang:
-            cmd = pmax * (rng.random(arm.n_muscles) < 0.5)
-        else:
-            cmd = rng.uniform(0.0, pmax, arm.n_muscles)
-        arm.set_pressures(cmd)
-        arm.step(control_steps)
-        finite &= bool(np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
-        if not finite:
-            break
-        worst_stretch = max(worst_stretch, arm.stretch_max())
-        worst_ke = max(worst_ke, arm.kinetic_energy_j())
-    warnings = sum(d.warning[i].number for i in range(len(d.warning)))
-    return finite, worst_stretch, worst_ke, warnings
-
-
 @pytest.mark.parametrize("bang_bang", [False, True])
 def test_random_pressures_short(arm_curves_, bang_bang):
     arm = Arm(ArmConfig(), curves=arm_curves_)
-    finite, stretch, ke, warnings = run_random(arm, 20_000, np.random.default_rng(11),
-                                               bang_bang=bang_bang)
-    assert finite
-    assert stretch <= 0.005  # no muscle more than 0.5 % past h_max
-    assert ke < arm.energy_bound_j()
-    assert warnings == 0
+    r = random_pressure_run(arm.bank, 20_000, np.random.default_rng(11), control_steps=50,
+                            bang_bang=bang_bang, step=arm.step)
+    assert r.finite
+    assert r.stretch <= 0.005  # no muscle more than 0.5 % past h_max
+    assert r.ke < arm.energy_bound_j()
+    assert r.warnings == 0
 
 
 @pytest.mark.slow
 def test_random_pressures_1e5_steps(arm_curves_):
     arm = Arm(ArmConfig(), curves=arm_curves_)
-    finite, stretch, ke, warnings = run_random(arm, 100_000, np.random.default_rng(99),
-                                               control_steps=100)
-    assert finite
-    assert stretch <= 0.005
-    assert ke < arm.energy_bound_j()
-    assert warnings == 0
+    r = random_pressure_run(arm.bank, 100_000, np.random.default_rng(99), control_steps=100,
+                            step=arm.step)
+    assert r.finite
+    assert r.stretch <= 0.005
+    assert r.ke < arm.energy_bound_j()
+    assert r.warnings == 0
