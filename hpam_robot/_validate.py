@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import fields, replace
 
 import numpy as np
 
@@ -35,3 +36,24 @@ def check_range(name: str, value, lo: float, hi: float, *, lo_open=False, intege
         check_int(name, value, lo, hi)
     else:
         check_number(name, value, lo, hi, lo_open=lo_open)
+
+
+def check_gravity(value) -> tuple[float, float, float]:
+    """Three finite numbers (m/s^2) as a tuple, else ValueError."""
+    try:
+        g = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        g = ()
+    if len(g) != 3 or not all(math.isfinite(v) for v in g):
+        raise ValueError(f"gravity must be 3 finite numbers (m/s^2), got {value!r}")
+    return g
+
+
+def replace_checked(config, changes: dict):
+    """``dataclasses.replace`` for a frozen config, refusing unknown field names (the copy is
+    validated again by its ``__post_init__``)."""
+    names = {f.name for f in fields(config)}
+    unknown = set(changes) - names
+    if unknown:
+        raise ValueError(f"unknown {type(config).__name__} fields {sorted(unknown)}")
+    return replace(config, **changes)

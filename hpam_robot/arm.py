@@ -43,7 +43,7 @@ Units: SI (m, kg, s, N, rad); muscle designs in mm (hpam_core); pressures in kPa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -53,6 +53,8 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign, preset
 
 from . import units
+from ._spec import new_spec, write_spec
+from ._validate import check_gravity, replace_checked
 from ._validate import check_range as _check
 from .actuator import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
@@ -123,20 +125,11 @@ class ArmConfig:
         _check("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
         if self.limit_timeconst_s != 0.0:
             _check("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
-        try:
-            g = tuple(float(v) for v in self.gravity)
-        except (TypeError, ValueError):
-            g = ()
-        if len(g) != 3 or not all(math.isfinite(v) for v in g):
-            raise ValueError(f"gravity must be 3 finite numbers (m/s^2), got {self.gravity!r}")
-        object.__setattr__(self, "gravity", g)
+        object.__setattr__(self, "gravity", check_gravity(self.gravity))
 
     def with_(self, **changes) -> ArmConfig:
         """A copy with some fields changed (validated again)."""
-        unknown = set(changes) - {f.name for f in fields(self)}
-        if unknown:
-            raise ValueError(f"unknown ArmConfig fields {sorted(unknown)}")
-        return replace(self, **changes)
+        return replace_checked(self, changes)
 
     # ---- derived (SI) ------------------------------------------------------------------------
     @property
@@ -211,15 +204,7 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
     n, h, t = c.n_segments, c.h_max_m, c.plate_thickness_m
     rho, R = c.muscle_offset_m, c.plate_radius_m
     tc = c.solref_timeconst_s
-    spec = mujoco.MjSpec()
-    spec.modelname = f"hpam_arm_{n}"
-    spec.option.timestep = c.timestep_s
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    spec.option.gravity = list(c.gravity)
-    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    spec.compiler.autolimits = True
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    spec = new_spec(f"hpam_arm_{n}", c.timestep_s, c.gravity)
 
     world = spec.worldbody
     world.add_light(pos=[0.3, -0.3, 0.5], dir=[-0.5, 0.5, -1])
@@ -280,12 +265,7 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
 def write_mjcf(config: ArmConfig = ArmConfig(), path: str | Path | None = None) -> Path:
     """Write the arm's MJCF (default ``models/arm.xml``); it loads with
     ``mujoco.MjModel.from_xml_path`` (the muscles then need a :class:`MuscleBank` to act)."""
-    path = Path(path) if path is not None else MODELS_DIR / "arm.xml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    spec = build_spec(config)
-    spec.compile()
-    path.write_text(spec.to_xml())
-    return path
+    return write_spec(build_spec(config), path if path is not None else MODELS_DIR / "arm.xml")
 
 
 def _quat_to_mat(q: NDArray) -> NDArray:

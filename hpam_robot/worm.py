@@ -48,7 +48,7 @@ Units: SI (m, kg, s, N); muscle designs in mm (hpam_core); pressures in kPa.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -59,6 +59,8 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign, preset
 
 from . import units
+from ._spec import new_spec, write_spec
+from ._validate import check_gravity, replace_checked
 from ._validate import check_range as _check
 from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
@@ -163,19 +165,11 @@ class WormConfig:
         _check("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
         if self.limit_timeconst_s != 0.0:
             _check("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
-        g = tuple(float(v) for v in self.gravity)
-        if len(g) != 3 or not all(math.isfinite(v) for v in g):
-            raise ValueError(f"gravity must be 3 finite numbers (m/s^2), got {self.gravity!r}")
-        object.__setattr__(self, "gravity", g)
+        object.__setattr__(self, "gravity", check_gravity(self.gravity))
 
     def with_(self, **changes) -> WormConfig:
         """A copy with some fields changed (validated again)."""
-        unknown = set(changes) - {f.name for f in fields(self)}
-        if unknown:
-            raise ValueError(f"unknown WormConfig fields {sorted(unknown)}")
-        from dataclasses import replace
-
-        return replace(self, **changes)
+        return replace_checked(self, changes)
 
     # ---- derived (SI) ------------------------------------------------------------------------
     @property
@@ -253,15 +247,7 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
     c = config
     n, r, h, t = c.n_muscles, c.r_m, c.h_max_m, c.lid_thickness_m
     tc = c.solref_timeconst_s
-    spec = mujoco.MjSpec()
-    spec.modelname = f"hpam_worm_{n}"
-    spec.option.timestep = c.timestep_s
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    spec.option.gravity = list(c.gravity)
-    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    spec.compiler.autolimits = True
-    spec.visual.global_.offwidth = 640
-    spec.visual.global_.offheight = 480
+    spec = new_spec(f"hpam_worm_{n}", c.timestep_s, c.gravity)
 
     world = spec.worldbody
     world.add_light(pos=[0.1, 0, 0.6], dir=[0, 0, -1])
@@ -391,12 +377,7 @@ def _prm(*vals) -> list[float]:
 def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None) -> Path:
     """Write the worm's MJCF (default ``models/worm.xml``); it loads with
     ``mujoco.MjModel.from_xml_path`` (the muscles then need a :class:`MuscleBank` to act)."""
-    path = Path(path) if path is not None else MODELS_DIR / "worm.xml"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    spec = build_spec(config)
-    spec.compile()
-    path.write_text(spec.to_xml())
-    return path
+    return write_spec(build_spec(config), path if path is not None else MODELS_DIR / "worm.xml")
 
 
 class Worm:

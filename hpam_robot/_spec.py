@@ -1,0 +1,34 @@
+"""What every scene builder shares: the simulation options of an MjSpec, and writing its MJCF."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+
+from hpam_core.atomic import atomic_write
+
+
+def new_spec(name: str, timestep_s: float, gravity) -> mujoco.MjSpec:
+    """An empty MjSpec with the robots' options: explicit Euler (forces are computed outside the
+    integrator, and Euler conserves momentum with spatial tendons), energy computed (for the
+    stability figures), autolimits, a 640 x 480 offscreen buffer."""
+    spec = mujoco.MjSpec()
+    spec.modelname = name
+    spec.option.timestep = timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    spec.option.gravity = list(gravity)
+    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    spec.compiler.autolimits = True
+    spec.visual.global_.offwidth = 640
+    spec.visual.global_.offheight = 480
+    return spec
+
+
+def write_spec(spec: mujoco.MjSpec, path: str | Path) -> Path:
+    """Compile ``spec`` (so the file is known to load) and write its MJCF atomically."""
+    path = Path(path)
+    spec.compile()
+    with atomic_write(path) as f:
+        f.write(spec.to_xml().encode())
+    return path
