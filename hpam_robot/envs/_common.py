@@ -76,6 +76,19 @@ def cache_info() -> dict:
     return {"tables": len(_TABLES), "curves": len(_CURVES)}
 
 
+def episode_timing(control_period_s, frame_skip, timestep_s: float, max_episode_seconds,
+                   default_period_s: float) -> tuple[int, float, int]:
+    """(frame_skip, dt, max_episode_steps) of an env: physics steps per env step (from
+    ``control_period_s`` or ``frame_skip``, default ``default_period_s``), the env step in s, and
+    the time limit in env steps."""
+    if frame_skip is None and control_period_s is None:
+        control_period_s = default_period_s
+    k = frame_skip_of(control_period_s, frame_skip, timestep_s)
+    dt = k * timestep_s
+    mes = check_number("max_episode_seconds", max_episode_seconds, 0.0, 1e5, lo_open=True)
+    return k, dt, max(1, round(mes / dt))
+
+
 def frame_skip_of(control_period_s, frame_skip, timestep_s: float) -> int:
     """Physics steps per env step from either ``control_period_s`` (a whole multiple of the
     timestep) or ``frame_skip`` (not both)."""

@@ -206,14 +206,10 @@ class WormEnv(gym.Env):
         config = base.with_(**changes)  # WormConfig validates (ValueError names the field)
         self.width, self.height = _common.check_render_args(
             render_mode, self.metadata["render_modes"], width, height)
-        if frame_skip is None and control_period_s is None:
-            control_period_s = DEFAULT_CONTROL_PERIOD_S
-        self.frame_skip = _common.frame_skip_of(control_period_s, frame_skip, config.timestep_s)
-        self.dt = self.frame_skip * config.timestep_s
+        self.frame_skip, self.dt, self.max_episode_steps = _common.episode_timing(
+            control_period_s, frame_skip, config.timestep_s, max_episode_seconds,
+            DEFAULT_CONTROL_PERIOD_S)
         valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
-        mes = _common.check_number("max_episode_seconds", max_episode_seconds, 0.0, 1e5,
-                                   lo_open=True)
-        self.max_episode_steps = max(1, round(mes / self.dt))
         self.forward_reward_weight = _common.check_number(
             "forward_reward_weight", forward_reward_weight, 0.0, 1e6)
         self.pressure_cost_weight = _common.check_number(
