@@ -1,4 +1,4 @@
-"""Arm benchmarks (Arm.step: the compiled loop of hpam_robot.arm_cstep when available): steady bending angle vs pressure difference, steps/s of the actuator layer vs
+"""Arm benchmarks (Arm.step: the compiled loop of hpam_robot.actuation.arm_cstep when available): steady bending angle vs pressure difference, steps/s of the actuator layer vs
 bare mj_step of the same model, timestep check and the 1e5-step stability run.
 
 Run: ``.venv/bin/python benchmarks/bench_arm.py [--quick]`` (``make bench`` runs it). Prints
@@ -19,8 +19,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from hpam_core import preset
 from hpam_core.table import get_table
-from hpam_robot.arm import ARM_TIMESTEP_S, Arm, ArmConfig, arm_curves
-from hpam_robot.stress import random_pressure_run
+from hpam_robot.analysis.stress import random_pressure_run
+from hpam_robot.robots.arm import ARM_TIMESTEP_S, Arm, ArmConfig, arm_curves
 
 
 def random_run(arm: Arm, n_steps: int, rng: np.random.Generator, control_steps: int,

@@ -16,10 +16,10 @@ from pathlib import Path
 from hpam_core import preset
 from hpam_core.shapes import shape_table
 from hpam_core.table import get_table
-from hpam_robot.gait import TravellingWave
-from hpam_robot.locomotion import simulate
+from hpam_robot.analysis.locomotion import simulate
+from hpam_robot.control.gait import TravellingWave
 from hpam_robot.recording import SimRecorder
-from hpam_robot.worm import Worm, WormConfig, worm_curves
+from hpam_robot.robots.worm import Worm, WormConfig, worm_curves
 
 
 def main(argv=None) -> int:

@@ -20,10 +20,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from hpam_core import preset
 from hpam_core.table import get_table
 from hpam_robot import units
-from hpam_robot.gait import TravellingWave
-from hpam_robot.locomotion import simulate, summarize
-from hpam_robot.stress import random_pressure_run
-from hpam_robot.worm import DEFAULT_TIMESTEP_S, Worm, WormConfig, wall_force_n, worm_curves
+from hpam_robot.analysis.locomotion import simulate, summarize
+from hpam_robot.analysis.stress import random_pressure_run
+from hpam_robot.control.gait import TravellingWave
+from hpam_robot.robots.worm import DEFAULT_TIMESTEP_S, Worm, WormConfig, wall_force_n, worm_curves
 
 
 def random_run(worm: Worm, n_steps: int, rng: np.random.Generator, control_steps: int,

@@ -1,6 +1,6 @@
 """Move the h-PAM arm's tip to 5 reachable targets and print the final errors.
 
-Controller (hpam_robot.arm_control): every segment gets the same pressure triple u (kPa); the
+Controller (hpam_robot.control.arm_control): every segment gets the same pressure triple u (kPa); the
 steady map u -> tip is sampled on a grid and fitted (thin-plate-spline RBF); the fitted inverse
 gives the feedforward command, then damped least-squares steps on the measured tip error (the
 fit's Jacobian) refine it in closed loop. Targets are steady tips of random pressure triples
@@ -15,8 +15,8 @@ import argparse
 
 import numpy as np
 
-from hpam_robot.arm import Arm
-from hpam_robot.arm_control import ReachController, SteadyMap, reachable_targets
+from hpam_robot.control.arm_control import ReachController, SteadyMap, reachable_targets
+from hpam_robot.robots.arm import Arm
 
 
 def main() -> None:

@@ -10,7 +10,7 @@ import argparse
 
 import numpy as np
 
-from hpam_robot.arm_workspace import plot_workspace
+from hpam_robot.analysis.arm_workspace import plot_workspace
 
 
 def main() -> None:

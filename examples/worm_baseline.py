@@ -1,7 +1,7 @@
 """A hand-made gait as a policy on hpam/Worm-v0: the default head-to-tail travelling wave.
 
 The policy is open loop: at env time t it commands the pressures of
-:class:`hpam_robot.gait.TravellingWave` (period 1 s, phase lag 1/6 cycle, duty 1/3, 50 kPa),
+:class:`hpam_robot.control.gait.TravellingWave` (period 1 s, phase lag 1/6 cycle, duty 1/3, 50 kPa),
 normalised to the env's action box (a = 2 p / p_max - 1). Prints the episode return (mm crawled
 minus the pressure cost), its two terms and the distance crawled.
 
@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import hpam_robot  # noqa: F401  (registers hpam/Worm-v0)
-from hpam_robot.gait import TravellingWave
+from hpam_robot.control.gait import TravellingWave
 
 BASELINE = TravellingWave()  # period 1 s, lag 1/6, duty 1/3, 50 kPa
 

@@ -2,7 +2,7 @@
 
 Simulates 10 s (default), prints the forward speed (mm/s), the advance per wave cycle (mm, muscle
 strokes, body lengths) and the slip, and writes the sampled trajectory to
-``out/worm_trajectory.npz`` (load it with ``hpam_robot.locomotion.Trajectory.load``) and, with
+``out/worm_trajectory.npz`` (load it with ``hpam_robot.analysis.locomotion.Trajectory.load``) and, with
 ``--rrd FILE``, a Rerun recording of the run.
 
     .venv/bin/python examples/worm_gait.py [--duration 10] [--period 1] [--lag 0.1667]
@@ -22,9 +22,9 @@ sys.path.insert(0, str(ROOT))
 from hpam_core import preset
 from hpam_core.table import get_table
 from hpam_robot import units
-from hpam_robot.gait import TravellingWave
-from hpam_robot.locomotion import simulate, summarize
-from hpam_robot.worm import Worm, WormConfig
+from hpam_robot.analysis.locomotion import simulate, summarize
+from hpam_robot.control.gait import TravellingWave
+from hpam_robot.robots.worm import Worm, WormConfig
 
 
 def main(argv=None) -> int:

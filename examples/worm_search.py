@@ -1,7 +1,7 @@
 """Black-box search for a better worm gait: the cross-entropy method (CEM), in numpy, on a
 ``gymnasium.vector`` env of hpam/Worm-v0.
 
-The policy family is the open-loop travelling wave of :mod:`hpam_robot.gait` with four
+The policy family is the open-loop travelling wave of :mod:`hpam_robot.control.gait` with four
 parameters: period T (s, searched in log T over [0.25, 4]), phase lag (cycles, [0, 0.5]), duty
 ([0.05, 0.95]) and pressure (a fraction of p_max, [0.1, 1]). CEM starts from a Gaussian centred
 on the hand-made baseline (``examples/worm_baseline.py``: T = 1 s, lag 1/6, duty 1/3, full
@@ -32,7 +32,7 @@ import numpy as np
 from worm_baseline import BASELINE, gait_action
 
 import hpam_robot  # noqa: F401  (registers hpam/Worm-v0)
-from hpam_robot.gait import TravellingWave
+from hpam_robot.control.gait import TravellingWave
 
 NAMES = ("period_s", "phase_lag", "duty", "pressure_frac")
 LO = np.array([math.log(0.25), 0.0, 0.05, 0.1])

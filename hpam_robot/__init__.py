@@ -1,15 +1,16 @@
 """MuJoCo robots driven by h-PAM force tables.
 
-Layers, one way: force table (hpam_core.table) -> :mod:`.actuator` (muscle bank on tendons) ->
-scene builders (:mod:`.worm`, :mod:`.rigs`) -> controllers (:mod:`.gait`) and runs
-(:mod:`.locomotion`). Units: SI inside MuJoCo, mm/N/kPa in the tables; :mod:`.units` converts.
+Layers, one way: force table (hpam_core.table) -> :mod:`.actuation` (muscle bank on tendons) ->
+:mod:`.robots` (worm, arm, test rig) -> :mod:`.control` (gait, reach controller) and
+:mod:`.analysis` (locomotion runs, stress runs, workspace) -> :mod:`.envs` (Gymnasium) and
+:mod:`.recording` (Rerun). Units: SI inside MuJoCo, mm/N/kPa in the tables; :mod:`.units` converts.
 """
 
-from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
-from .arm import Arm, ArmConfig, arm_curves
-from .gait import TravellingWave
-from .locomotion import GaitSummary, Trajectory, simulate, summarize
-from .worm import Worm, WormConfig, build_spec, worm_curves, write_mjcf
+from .actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from .analysis.locomotion import GaitSummary, Trajectory, simulate, summarize
+from .control.gait import TravellingWave
+from .robots.arm import Arm, ArmConfig, arm_curves
+from .robots.worm import Worm, WormConfig, build_spec, worm_curves, write_mjcf
 
 __all__ = [
     "Arm",

@@ -10,8 +10,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from ..actuator import CurveResolution
-from ..arm import Arm, ArmConfig, arm_curves
+from ..actuation.bank import CurveResolution
+from ..robots.arm import Arm, ArmConfig, arm_curves
 from . import _common
 
 DEFAULT_CONTROL_PERIOD_S = 0.02
@@ -26,7 +26,7 @@ class ArmEnv(gym.Env):
 
     ## Description
 
-    The arm of :mod:`hpam_robot.arm`: ``n`` segments in series between ``n + 1`` rigid plates,
+    The arm of :mod:`hpam_robot.robots.arm`: ``n`` segments in series between ``n + 1`` rigid plates,
     hanging along world -z from a base plate fixed at the origin. Each segment has three muscles
     at azimuths 0, 120 and 240 deg; equal pressures shorten a segment, unequal ones bend it
     towards the strongest muscle. Muscle forces come from the design's force table F(eps, p);

@@ -9,8 +9,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from ..actuator import CurveResolution
-from ..worm import Worm, WormConfig, worm_curves
+from ..actuation.bank import CurveResolution
+from ..robots.worm import Worm, WormConfig, worm_curves
 from . import _common
 
 DEFAULT_CONTROL_PERIOD_S = 0.02
@@ -23,10 +23,10 @@ class WormEnv(gym.Env):
 
     ## Description
 
-    The worm of :mod:`hpam_robot.worm`: ``n`` hyperboloidal pneumatic artificial muscles between
+    The worm of :mod:`hpam_robot.robots.worm`: ``n`` hyperboloidal pneumatic artificial muscles between
     ``n + 1`` rigid lids, lying along the axis (world x) of a pipe, head (lid ``n``) towards +x.
     Each muscle pulls its two lids together with the force of its force table F(eps, p) (a
-    :class:`hpam_core.table.ForceTable` resampled by :class:`hpam_robot.actuator.MuscleCurves`), a
+    :class:`hpam_core.table.ForceTable` resampled by :class:`hpam_robot.actuation.bank.MuscleCurves`), a
     passive spring re-extends it, and its bulge r_max(eps, p) presses wall pads against the pipe
     with the force p * A of the inflated membrane, so a pressurised muscle anchors itself. A
     travelling wave of contraction from head to tail makes the worm crawl forward (see

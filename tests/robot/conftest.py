@@ -19,13 +19,13 @@ def table(design):
 
 @pytest.fixture(scope="session")
 def curves(table):
-    from hpam_robot.actuator import MuscleCurves
+    from hpam_robot.actuation.bank import MuscleCurves
 
     return MuscleCurves(table)
 
 
 @pytest.fixture(scope="session")
 def worm_curves(table):
-    from hpam_robot.worm import WormConfig, worm_curves
+    from hpam_robot.robots.worm import WormConfig, worm_curves
 
     return worm_curves(table, WormConfig())

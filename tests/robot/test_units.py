@@ -27,7 +27,7 @@ def test_worm_model_dimensions_follow_the_design(design):
     """The compiled worm's lengths are the design's mm values in m (the one conversion point)."""
     import mujoco
 
-    from hpam_robot.worm import WormConfig, build_spec
+    from hpam_robot.robots.worm import WormConfig, build_spec
 
     cfg = WormConfig(n_muscles=3)
     m = build_spec(cfg).compile()

@@ -1,6 +1,6 @@
 """Running a gait on a worm, the recorded trajectory, and what it says about locomotion.
 
-:func:`simulate` drives a :class:`~hpam_robot.worm.Worm` with a gait (any object with
+:func:`simulate` drives a :class:`~hpam_robot.robots.worm.Worm` with a gait (any object with
 ``command_kpa(t_s, n)``), holding each command for one control period, and samples the state into
 a :class:`Trajectory`. Speed is measured on the centroid of the lids. Slip compares the advance
 with a no-slip reference built from the muscles' actual strain history: if the waist of every
@@ -26,8 +26,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import units
-from .worm import Worm
+from .. import units
+from ..robots.worm import Worm
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import units
-from .actuator import MuscleCurves
-from .arm import N_PER_SEGMENT, Arm, ArmConfig
+from .. import units
+from ..actuation.bank import MuscleCurves
+from ..robots.arm import N_PER_SEGMENT, Arm, ArmConfig
 
 DEFAULT_SETTLE_S = 0.3
 

@@ -21,8 +21,8 @@ import numpy as np
 
 from hpam_core import MuscleDesign
 
-from . import units
-from .actuator import MuscleBank, MuscleCurves
+from .. import units
+from ..actuation.bank import MuscleBank, MuscleCurves
 
 _SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
 

@@ -2,7 +2,7 @@
 Jacobian refinement.
 
 1. :class:`SteadyMap` fits the steady pressure -> tip map ``tip = f(u)`` of the shared-triple
-   control (:mod:`.arm_workspace`: every segment gets ``u = (p0, p1, p2)`` kPa) with a
+   control (:mod:`hpam_robot.analysis.arm_workspace`: every segment gets ``u = (p0, p1, p2)`` kPa) with a
    thin-plate-spline RBF through grid samples; its Jacobian is a central difference of the fit.
 2. :class:`ReachController` commands the fitted inverse ``u = f^-1(target)`` (a bounded least
    squares on the fit, started from the nearest samples), lets the arm settle, measures the tip
@@ -23,8 +23,8 @@ from numpy.typing import NDArray
 from scipy.interpolate import RBFInterpolator
 from scipy.optimize import least_squares
 
-from .arm import N_PER_SEGMENT, Arm
-from .arm_workspace import DEFAULT_SETTLE_S, pressure_grid, shared_pressures, steady_tips
+from ..analysis.arm_workspace import DEFAULT_SETTLE_S, pressure_grid, shared_pressures, steady_tips
+from ..robots.arm import N_PER_SEGMENT, Arm
 
 
 class SteadyMap:

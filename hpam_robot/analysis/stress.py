@@ -1,6 +1,6 @@
 """Stress runs: random pressure commands for many physics steps, and the worst figures seen.
 
-One routine for every robot with a :class:`~hpam_robot.actuator.MuscleBank` (the worm, the arm,
+One routine for every robot with a :class:`~hpam_robot.actuation.bank.MuscleBank` (the worm, the arm,
 single-muscle rigs), used by the stability tests and benchmarks.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator import MuscleBank
+from ..actuation.bank import MuscleBank
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hpam_robot.gait import TravellingWave
-from hpam_robot.locomotion import simulate, summarize
-from hpam_robot.worm import Worm, WormConfig
+from hpam_robot.analysis.locomotion import simulate, summarize
+from hpam_robot.control.gait import TravellingWave
+from hpam_robot.robots.worm import Worm, WormConfig
 
 FAST_S = 3.0  # three wave cycles of the default gait
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hpam_robot.gait import TravellingWave
+from hpam_robot.control.gait import TravellingWave
 from hpam_robot.recording import SimRecorder
-from hpam_robot.worm import Worm, WormConfig
+from hpam_robot.robots.worm import Worm, WormConfig
 
 
 def _series(chunks, path):
@@ -66,7 +66,7 @@ def test_logging_off_builds_no_shapes(monkeypatch, worm_curves, design):
         raise AssertionError("shapes computed without a recorder")
 
     monkeypatch.setattr(shapes.ShapeTable, "build", boom)
-    from hpam_robot.locomotion import simulate
+    from hpam_robot.analysis.locomotion import simulate
 
     worm = Worm(WormConfig(design=design), curves=worm_curves)
     simulate(worm, TravellingWave(), 0.05)

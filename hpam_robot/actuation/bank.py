@@ -47,7 +47,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from . import units
+from .. import units
 
 
 @runtime_checkable

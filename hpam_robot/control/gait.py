@@ -1,6 +1,6 @@
 """Peristaltic gait: a travelling wave of contraction, from head to tail.
 
-Muscle k is counted from the tail (k = 0) to the head (k = n - 1), as in :mod:`.worm`. Muscle k is
+Muscle k is counted from the tail (k = 0) to the head (k = n - 1), as in :mod:`hpam_robot.robots.worm`. Muscle k is
 pressurised to ``pressure_kpa`` while the wave phase
 
     s_k(t) = frac(t / period_s - (n - 1 - k) * phase_lag)

@@ -58,11 +58,11 @@ from numpy.typing import NDArray
 
 from hpam_core import MuscleDesign, preset
 
-from . import units
+from .. import units
+from .._validate import check_gravity, replace_checked
+from .._validate import check_range as _check
+from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 from ._spec import new_spec, write_spec
-from ._validate import check_gravity, replace_checked
-from ._validate import check_range as _check
-from .actuator import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
 DEFAULT_TIMESTEP_S = 1e-4
 """Chosen from the timestep study in benchmarks/bench_worm.py: runs converge (advance within
@@ -72,7 +72,7 @@ stable up to 5e-4 s with the default valve, and 1e-4 s keeps the steepest muscle
 DEFAULT_LIMIT_TIMECONST_S = 2e-4
 """solref time constant of fiber limits, contacts and equalities (= 2 x DEFAULT_TIMESTEP_S)."""
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
 
 @dataclass(frozen=True)

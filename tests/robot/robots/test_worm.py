@@ -4,7 +4,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from hpam_robot.worm import MODELS_DIR, Worm, WormConfig, build_spec, wall_force_n, write_mjcf
+from hpam_robot.robots.worm import (
+    MODELS_DIR,
+    Worm,
+    WormConfig,
+    build_spec,
+    wall_force_n,
+    write_mjcf,
+)
 
 
 @pytest.mark.parametrize(
@@ -35,7 +42,7 @@ def test_mjcf_loads_with_plain_mujoco(tmp_path):
 
 def test_shipped_mjcf_is_the_default_builder_output():
     """models/worm.xml is a snapshot of the default builder: regenerate it with
-    ``python -c "from hpam_robot.worm import write_mjcf; write_mjcf()"`` when the builder changes."""
+    ``python -c "from hpam_robot.robots.worm import write_mjcf; write_mjcf()"`` when the builder changes."""
     shipped = (MODELS_DIR / "worm.xml").read_text()
     spec = build_spec(WormConfig())
     spec.compile()

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hpam_robot.stress import random_pressure_run
-from hpam_robot.worm import Worm, WormConfig
+from hpam_robot.analysis.stress import random_pressure_run
+from hpam_robot.robots.worm import Worm, WormConfig
 
 
 @pytest.mark.parametrize("bang_bang", [False, True])

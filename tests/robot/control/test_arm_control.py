@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from hpam_robot.arm import Arm, ArmConfig, arm_curves
-from hpam_robot.arm_control import ReachController, SteadyMap, reachable_targets
-from hpam_robot.arm_workspace import plot_workspace, shared_pressures
+from hpam_robot.analysis.arm_workspace import plot_workspace, shared_pressures
+from hpam_robot.control.arm_control import ReachController, SteadyMap, reachable_targets
+from hpam_robot.robots.arm import Arm, ArmConfig, arm_curves
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +30,7 @@ def test_reach_two_targets_within_5_mm(arm):
 
 def test_steady_map_fits_its_samples(arm):
     u = np.array([[0, 0, 0], [50, 0, 0], [0, 50, 50], [20, 40, 10.0]])
-    from hpam_robot.arm_workspace import steady_tips
+    from hpam_robot.analysis.arm_workspace import steady_tips
 
     tips = steady_tips(arm, u)
     m = SteadyMap(u, tips, arm.p_kpa_max)

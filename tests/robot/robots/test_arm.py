@@ -4,8 +4,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from hpam_robot.arm import MODELS_DIR, Arm, ArmConfig, arm_curves, build_spec, write_mjcf
-from hpam_robot.stress import random_pressure_run
+from hpam_robot.analysis.stress import random_pressure_run
+from hpam_robot.robots.arm import MODELS_DIR, Arm, ArmConfig, arm_curves, build_spec, write_mjcf
 
 SETTLE_S = 0.4  # ideal valves: the tip is within ~0.01 mm of its steady position after this
 
@@ -63,7 +63,7 @@ def test_mjcf_loads_with_plain_mujoco(tmp_path):
 
 def test_shipped_mjcf_is_the_default_builder_output():
     """models/arm.xml is a snapshot of the default builder: regenerate it with
-    ``python -c "from hpam_robot.arm import write_mjcf; write_mjcf()"`` when the builder changes."""
+    ``python -c "from hpam_robot.robots.arm import write_mjcf; write_mjcf()"`` when the builder changes."""
     shipped = (MODELS_DIR / "arm.xml").read_text()
     spec = build_spec(ArmConfig())
     spec.compile()

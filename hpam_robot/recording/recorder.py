@@ -38,7 +38,7 @@ from hpam_core.geometry import fiber_strips, surface_mesh, surface_vertices
 from hpam_core.recording import atomic_recording
 from hpam_core.shapes import shape_table
 
-from . import units
+from .. import units
 
 _GEOM = mujoco.mjtGeom
 

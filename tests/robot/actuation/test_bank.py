@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from hpam_robot.actuator import CurveResolution, MuscleBank, MuscleCurves
-from hpam_robot.rigs import MuscleRig, muscle_rig_spec
+from hpam_robot.actuation.bank import CurveResolution, MuscleBank, MuscleCurves
+from hpam_robot.robots.rigs import MuscleRig, muscle_rig_spec
 
 
 def test_curves_match_the_table(table, curves):

@@ -52,16 +52,16 @@ from numpy.typing import NDArray
 
 from hpam_core import MuscleDesign, preset
 
-from . import units
+from .. import units
+from .._validate import check_gravity, replace_checked
+from .._validate import check_range as _check
+from ..actuation.bank import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 from ._spec import new_spec, write_spec
-from ._validate import check_gravity, replace_checked
-from ._validate import check_range as _check
-from .actuator import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 
 ARM_TIMESTEP_S = 1e-4
 """Default physics timestep (s); see the timestep study in benchmarks/bench_arm.py."""
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
 N_PER_SEGMENT = 3
 """Muscles per segment."""
@@ -287,7 +287,7 @@ class Arm:
     valve_tau_s : float
         Valve time constant (s), see :class:`MuscleBank`.
     compiled : bool or None
-        Run :meth:`step` through the compiled inner loop of :mod:`.arm_cstep` (the bank's exact
+        Run :meth:`step` through the compiled inner loop of :mod:`hpam_robot.actuation.arm_cstep` (the bank's exact
         per-step arithmetic in C, ~3x faster). None: when a C compiler is available, else the
         numpy bank; True: require it (ValueError if unavailable); False: the numpy bank.
         ``bank.step`` always remains the numpy path.
@@ -337,7 +337,7 @@ class Arm:
                                         for i in range(N_PER_SEGMENT)])
         self._stepper = None
         if compiled is not False:
-            from .arm_cstep import compiled_stepper
+            from ..actuation.arm_cstep import compiled_stepper
 
             self._stepper = compiled_stepper(self.bank)
             if compiled and self._stepper is None:

@@ -14,9 +14,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import hpam_robot  # noqa: F401  (registers the envs)
+from hpam_robot.control.gait import TravellingWave
 from hpam_robot.envs import ENV_IDS, _common, register_envs
-from hpam_robot.gait import TravellingWave
-from hpam_robot.worm import WormConfig
+from hpam_robot.robots.worm import WormConfig
 
 ROOT = Path(__file__).resolve().parents[2]
 WORM, ARM = "hpam/Worm-v0", "hpam/Arm-v0"

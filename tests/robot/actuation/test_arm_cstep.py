@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hpam_robot.arm import Arm, ArmConfig, arm_curves
+from hpam_robot.robots.arm import Arm, ArmConfig, arm_curves
 
 
 @pytest.mark.parametrize("tau", [0.05, 0.0])

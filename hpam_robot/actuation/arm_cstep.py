@@ -30,7 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from .actuator import MuscleBank
+from .bank import MuscleBank
 
 _SRC = r"""
 typedef void (*stepfn)(const void*, void*);
