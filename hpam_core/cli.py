@@ -12,6 +12,7 @@ COMMANDS = (
     "hpam_core.commands.table",
     "hpam_core.commands.plot",
     "hpam_core.commands.replay",
+    "hpam_core.commands.map",
 )
 
 

@@ -39,3 +39,26 @@ def format_table(headers: list[str], rows: list[list], fmt: str = "{:>12}") -> s
     for r in rows:
         lines.append("".join(f.format(x if isinstance(x, str) else f"{x:.6g}") for x in r))
     return "\n".join(lines)
+
+
+def progress_bar(total: int, enabled: bool, *, desc: str, unit: str, noun: str):
+    """A tqdm bar when tqdm is importable (and wanted), else plain lines, or nothing.
+
+    Returns ``(callback(done, total), close())``; the callback takes cumulative counts."""
+    if not enabled:
+        return None, lambda: None
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        def cb(done, n):
+            print(f"  {done}/{n} {noun}")
+
+        return cb, lambda: None
+    bar = tqdm(total=total, unit=unit, desc=desc)
+    state = {"done": 0}
+
+    def cb(done, n):
+        bar.update(done - state["done"])
+        state["done"] = done
+
+    return cb, bar.close

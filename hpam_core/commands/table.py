@@ -13,7 +13,7 @@ from ..table import (
     ForceTable,
     table_filename,
 )
-from . import add_design_arguments, design_from_args
+from . import add_design_arguments, design_from_args, progress_bar
 
 
 def add_parser(sub) -> None:
@@ -39,27 +39,6 @@ def add_parser(sub) -> None:
     i.set_defaults(func=run_info)
 
 
-def _progress_bar(total: int, enabled: bool):
-    """A tqdm bar when tqdm is importable (and wanted), else plain lines or nothing."""
-    if not enabled:
-        return None, lambda: None
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        def cb(done, n):
-            print(f"  {done}/{n} pressures")
-
-        return cb, lambda: None
-    bar = tqdm(total=total, unit="p", desc="table build")
-    state = {"done": 0}
-
-    def cb(done, n):
-        bar.update(done - state["done"])
-        state["done"] = done
-
-    return cb, bar.close
-
-
 def run_build(args: argparse.Namespace) -> int:
     d = design_from_args(args)
     res = {"p_kpa_max": args.p_kpa_max, "n_p": args.n_p, "n_eps": args.n_eps,
@@ -72,7 +51,8 @@ def run_build(args: argparse.Namespace) -> int:
         from concurrent.futures import ProcessPoolExecutor
 
         executor = ProcessPoolExecutor(max_workers=args.workers)
-    cb, close = _progress_bar(args.n_p, not args.no_progress)
+    cb, close = progress_bar(args.n_p, not args.no_progress, desc="table build", unit="p",
+                             noun="pressures")
     t0 = time.perf_counter()
     try:
         t = ForceTable.build(d, executor=executor, progress=cb, keep_joints=args.keep_joints,

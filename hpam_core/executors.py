@@ -1,0 +1,115 @@
+"""Where many independent solves run: one ``concurrent.futures.Executor`` seam for the table build
+and the design maps, with three engines behind it.
+
+- ``"serial"``: in this process, one task after another (:class:`SerialExecutor`).
+- ``"process"``: a local ``ProcessPoolExecutor``.
+- ``"dask"``: ``dask.distributed`` (the optional extra ``pip install 'hpam[dask]'``): a
+  ``LocalCluster`` of single-threaded worker processes on this machine, or a running cluster
+  given by its scheduler address (``tcp://host:8786``). Tasks go through the client's
+  ``concurrent.futures`` adapter (``Client.get_executor``), so callers see a plain Executor.
+- ``"auto"`` (default): a scheduler address if one is given, else a Dask LocalCluster when Dask
+  is installed, else the process pool.
+
+Workers run single-threaded BLAS (the solver pins it itself), so ``workers`` is the number of
+cores used. Every engine returns the same results: a task's output depends only on its inputs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+from concurrent.futures import Executor, Future, ProcessPoolExecutor
+
+ENGINES = ("auto", "serial", "process", "dask")
+
+DASK_HINT = "pip install 'hpam[dask]' (or pip install 'dask[distributed]')"
+
+
+class SerialExecutor(Executor):
+    """Runs each submitted call at once, in this process; returns completed futures."""
+
+    def __init__(self) -> None:
+        self._max_workers = 1
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        fut: Future = Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as exc:  # delivered through the future, as a pool would
+            fut.set_exception(exc)
+        return fut
+
+
+def dask_available() -> bool:
+    """True when ``dask.distributed`` can be imported."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _check_workers(workers) -> int:
+    if workers is None:
+        return max(1, os.cpu_count() or 1)
+    if isinstance(workers, bool) or int(workers) != workers or int(workers) < 1:
+        raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
+    return int(workers)
+
+
+def resolve_engine(engine: str = "auto", scheduler: str | None = None) -> str:
+    """The engine ``open_executor`` would use: ``serial``, ``process`` or ``dask``."""
+    if engine not in ENGINES:
+        raise ValueError(f"engine must be one of {list(ENGINES)}, got {engine!r}")
+    if scheduler is not None:
+        if engine not in ("auto", "dask"):
+            raise ValueError(f"a scheduler address needs engine 'dask' or 'auto', not {engine!r}")
+        return "dask"
+    if engine == "auto":
+        return "dask" if dask_available() else "process"
+    return engine
+
+
+@contextlib.contextmanager
+def open_executor(
+    engine: str = "auto", *, workers: int | None = None, scheduler: str | None = None
+) -> Iterator[Executor]:
+    """A context manager yielding an Executor (see the module docstring); shut down on exit.
+
+    ``workers``: processes of a local pool or LocalCluster (default: the CPU count; ignored for a
+    running cluster). ``scheduler``: address of a running Dask scheduler, e.g.
+    ``tcp://127.0.0.1:8786``. The executor carries ``engine`` and ``workers`` attributes.
+    """
+    kind = resolve_engine(engine, scheduler)
+    n = _check_workers(workers)
+    with contextlib.ExitStack() as stack:
+        if kind == "serial":
+            ex: Executor = SerialExecutor()
+            n = 1
+        elif kind == "process":
+            ex = stack.enter_context(ProcessPoolExecutor(max_workers=n))
+        else:
+            try:
+                from distributed import Client, LocalCluster
+            except ImportError:
+                raise ImportError(f"the Dask engine needs dask.distributed: {DASK_HINT}") from None
+            if scheduler is not None:
+                if not isinstance(scheduler, str) or "://" not in scheduler:
+                    raise ValueError(
+                        f"scheduler must be an address like tcp://host:8786, got {scheduler!r}")
+                client = stack.enter_context(Client(scheduler, timeout="20s"))
+                n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+            else:
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address=None, silence_logs=40))
+                client = stack.enter_context(Client(cluster))
+            ex = client.get_executor(pure=False)
+        ex.engine = kind
+        ex.workers = n
+        yield ex
+
+
+__all__ = ["DASK_HINT", "ENGINES", "SerialExecutor", "dask_available", "open_executor",
+           "resolve_engine"]

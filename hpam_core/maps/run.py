@@ -1,0 +1,131 @@
+"""Build a design map: evaluate many designs on an executor, resumable through the cache.
+
+Designs are deduplicated by hash, looked up in the cache, and the rest are sent to the executor
+in batches of ``batch`` designs with at most ``2 * workers`` batches in flight; each finished
+batch is written to the cache at once. A map killed midway (Ctrl-C, a lost machine, ``kill``)
+therefore loses at most the batches in flight, and the next run reuses everything written.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Executor, wait
+from pathlib import Path
+
+from ..design import MuscleDesign
+from ..executors import open_executor
+from .evaluate import MapSpec, evaluate_batch
+from .store import DesignCache, DesignMap, provenance, rows_to_columns
+
+IN_FLIGHT_PER_WORKER = 2  # batches queued per worker: keeps workers busy, bounds the loss on a kill
+
+
+def default_cache_dir() -> Path:
+    """``<hpam cache dir>/maps`` (``$HPAM_CACHE_DIR`` or ``~/.cache/hpam``)."""
+    from ..table import cache_dir
+
+    return cache_dir() / "maps"
+
+
+def build_map(
+    designs: Sequence[MuscleDesign],
+    spec: MapSpec | None = None,
+    *,
+    executor: Executor | None = None,
+    engine: str = "auto",
+    workers: int | None = None,
+    scheduler: str | None = None,
+    cache_dir=None,
+    batch: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> DesignMap:
+    """Evaluate ``designs`` (see :mod:`hpam_core.maps.evaluate`) and return the map.
+
+    ``executor``: any ``concurrent.futures.Executor``; if None, one is opened only when some
+    design is not cached: ``engine`` ``"auto"`` (Dask LocalCluster when Dask is installed, else a
+    process pool), ``"dask"``, ``"process"`` or ``"serial"``, with ``workers`` processes, or a
+    running Dask cluster at ``scheduler`` (see :func:`hpam_core.executors.open_executor`).
+    ``cache_dir``: where per-design results are kept (default :func:`default_cache_dir`;
+    ``False`` for no cache). ``progress(done, total)`` is called as designs complete (cached
+    ones count as done at the start).
+    """
+    spec = MapSpec() if spec is None else spec
+    if not isinstance(spec, MapSpec):
+        raise ValueError(f"spec must be a MapSpec, got {type(spec).__name__}")
+    designs = list(designs)
+    if not designs:
+        raise ValueError("designs must not be empty")
+    for i, d in enumerate(designs):
+        if not isinstance(d, MuscleDesign):
+            raise ValueError(f"designs[{i}] must be a MuscleDesign, got {type(d).__name__}")
+    if isinstance(batch, bool) or int(batch) != batch or int(batch) < 1:
+        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
+    batch = int(batch)
+    t0 = time.perf_counter()
+    cache = None if cache_dir is False else DesignCache(
+        default_cache_dir() if cache_dir is None else cache_dir, spec)
+    hashes = [d.design_hash() for d in designs]
+    unique: dict[str, MuscleDesign] = dict(zip(hashes, designs))
+    records: dict[str, dict] = {}
+    if cache is not None:
+        for h in unique:
+            rec = cache.get(h)
+            if rec is not None:
+                records[h] = rec
+    cached = len(records)
+    todo = [d for h, d in unique.items() if h not in records]
+    total = len(unique)
+    if progress is not None:
+        progress(cached, total)
+    engine_used, n_workers = "none", 0
+    if todo:
+        with contextlib.ExitStack() as stack:
+            if executor is None:
+                executor = stack.enter_context(
+                    open_executor(engine, workers=workers, scheduler=scheduler))
+            engine_used = getattr(executor, "engine", type(executor).__name__)
+            n_workers = int(getattr(executor, "workers", getattr(executor, "_max_workers", 1)))
+            _run(executor, todo, spec, batch, IN_FLIGHT_PER_WORKER * max(1, n_workers), cache,
+                 records, progress, total)
+    ordered = [records[h] for h in hashes if h in records]
+    # a design listed twice appears once (its first position)
+    seen: set[str] = set()
+    uniq_records = []
+    for rec in ordered:
+        if rec["design_hash"] not in seen:
+            seen.add(rec["design_hash"])
+            uniq_records.append(rec)
+    meta = provenance(spec, n_designs=total, evaluated=len(todo), cached=cached,
+                      engine=engine_used, workers=n_workers, batch=batch,
+                      solves=int(sum(r["solves"] for r in uniq_records)),
+                      seconds=time.perf_counter() - t0)
+    return DesignMap(columns=rows_to_columns(uniq_records), meta=meta)
+
+
+def _run(executor, todo, spec, batch, max_in_flight, cache, records, progress, total) -> None:
+    batches = [todo[i:i + batch] for i in range(0, len(todo), batch)]
+    pending: set = set()
+    nxt = 0
+    done = total - len(todo)
+    try:
+        while nxt < len(batches) or pending:
+            while nxt < len(batches) and len(pending) < max_in_flight:
+                pending.add(executor.submit(evaluate_batch, batches[nxt], spec))
+                nxt += 1
+            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                for rec in fut.result():
+                    records[rec["design_hash"]] = rec
+                    if cache is not None:
+                        cache.put(rec)
+                    done += 1
+                if progress is not None:
+                    progress(done, total)
+    finally:
+        for fut in pending:
+            fut.cancel()
+
+
+__all__ = ["build_map", "default_cache_dir"]
