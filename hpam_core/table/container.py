@@ -51,9 +51,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_write
-from .design import MuscleDesign
-from .result import ConvergenceError
+from ..atomic import atomic_write
+from ..design import MuscleDesign
+from ..result import ConvergenceError
 
 FORMAT_VERSION = 1
 
@@ -467,7 +467,7 @@ class ForceTable:
         G[0] = 4 * G[1] - 6 * G[2] + 4 * G[3] - G[4] if n_p >= 4 else 3 * G[1] - 3 * G[2] + G[3]
         G[0, -1] = 0.0
         if design.has_rubber or design.has_bending:
-            from .energy import volume
+            from ..energy import volume
 
             relaxed = design.relaxed_joints()
             em[0] = 0.0
@@ -479,8 +479,8 @@ class ForceTable:
             em[0], R[0], V[0] = em[1], R[1], V[1]
             if J is not None:
                 J[0] = J[1]
-        from . import __version__
-        from .solver import DEFAULT_OPTIONS
+        from .. import __version__
+        from ..solver import DEFAULT_OPTIONS
 
         meta = {
             "format_version": FORMAT_VERSION,
@@ -607,7 +607,7 @@ def _design_summary(d: MuscleDesign) -> str:
 def _sweep_group(design, p_kpa, fractions, keep_joints, options):
     """One unit of work of a build (runs in a worker): plain arrays back, so results pickle small.
     A failing group is retried one pressure at a time so the error names the pressure."""
-    from .sweep import sweep_pressures
+    from ..sweep import sweep_pressures
 
     try:
         res = sweep_pressures(design, p_kpa, fractions, keep_joints=keep_joints, options=options)
@@ -639,7 +639,7 @@ def shipped_tables_dir() -> Path | None:
     import sys
 
     here = Path(__file__).resolve().parent
-    for cand in (here.parent / "models" / "tables", Path(sys.prefix) / "share" / "hpam" / "tables"):
+    for cand in (here.parents[1] / "models" / "tables", Path(sys.prefix) / "share" / "hpam" / "tables"):
         if cand.is_dir():
             return cand
     return None

@@ -27,10 +27,10 @@ import scipy.optimize as sopt
 from scipy.linalg.lapack import dpotrf as _potrf
 from scipy.linalg.lapack import dpotrs as _potrs
 
-from ._blas import single_thread_blas
-from .design import MuscleDesign
-from .energy import energy_terms, objective
-from .result import STATUS_MESSAGES, ConvergenceError, SolveResult
+from .._blas import single_thread_blas
+from ..design import MuscleDesign
+from ..energy import energy_terms, objective
+from ..result import STATUS_MESSAGES, ConvergenceError, SolveResult
 
 DEFAULT_OPTIONS = {
     "tol": 1e-9,  # stationarity, relative to max |grad f|
