@@ -17,8 +17,7 @@ import time
 
 import numpy as np
 
-from hpam_core import MuscleDesign, sweep
-from hpam_core.result import ConvergenceError
+from hpam_core import ConvergenceError, MuscleDesign, sweep
 
 
 def main(argv=None) -> int:

@@ -16,8 +16,8 @@ import time
 
 import numpy as np
 
+from hpam_core import ConvergenceError
 from hpam_core.design import paper_design
-from hpam_core.result import ConvergenceError
 from hpam_core.sweep import sweep
 
 H_OVER_R = (0.5, 1, 2, 3, 5, 10)

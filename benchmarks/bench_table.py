@@ -22,7 +22,7 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hpam_core import preset, solve  # noqa: E402
-from hpam_core.commands import format_table  # noqa: E402
+from hpam_core.text import format_table  # noqa: E402
 from hpam_core.table import DEFAULT_N_EPS, DEFAULT_N_P, ForceTable  # noqa: E402
 
 

@@ -4,8 +4,7 @@ Units: mm, N, MPa inside the model; pressures at the API surface in kPa (``p_kpa
 """
 
 from .design import PRESETS, MuscleDesign, OgdenMaterial, paper_design, preset
-from .result import ConvergenceError, SolveResult
-from .solver import METHODS, solve, solve_or_raise
+from .solver import METHODS, ConvergenceError, SolveResult, Status, solve, solve_or_raise
 from .sweep import SweepResult, max_contraction, sweep, sweep_pressures
 
 __version__ = "0.1.0"
@@ -17,6 +16,7 @@ __all__ = [
     "MuscleDesign",
     "OgdenMaterial",
     "SolveResult",
+    "Status",
     "SweepResult",
     "paper_design",
     "max_contraction",

@@ -11,8 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .design import MuscleDesign
-from .result import ConvergenceError
-from .solver import solve
+from .solver import ConvergenceError, solve
 
 
 @dataclass(frozen=True)

@@ -33,9 +33,9 @@ from pathlib import Path
 import numpy as np
 
 from .design import MuscleDesign, paper_design, preset
-from .result import ConvergenceError
-from .solver import solve
+from .solver import ConvergenceError, solve
 from .sweep import sweep
+from .text import format_table
 
 H_OVER_R = (1.0, 2.0, 3.0, 4.0, 5.0)
 ALPHAS_DEG = tuple(float(a) for a in range(0, 166, 15))
@@ -200,8 +200,6 @@ def prototype_comparison(alphas_deg: Sequence[float] = (60.0, 90.0), p_kpa: floa
 
 
 def format_prototype_comparison(rows: list[dict]) -> str:
-    from .commands import format_table
-
     eps_keys = sorted(rows[0]["force_n"])
     headers = ["alpha_deg", "eps_max_sim", "eps_max_meas", "meas/sim"]
     headers += [f"F(eps={e:g})_N" for e in eps_keys] + ["F0_meas_N"]
@@ -353,9 +351,7 @@ def make_figures(names: Sequence[str], out_dir, *, executor=None, n: int = 40,
             paths["fig10"] = plot_fig10(m, out / "fig10.png")
         if "fig11" in names:
             paths["fig11"] = plot_fig11(m, out / "fig11.png")
-        from .commands import format_table
-
-        log("eps_max (%) at maximum contraction, r = 10 mm, t = 0 (Fig. 10)")
+            log("eps_max (%) at maximum contraction, r = 10 mm, t = 0 (Fig. 10)")
         log(format_table(["h/r \\ alpha"] + [f"{a:g}" for a in m.alpha_deg],
                          [[f"{h:g}"] + list(100 * m.eps_max[k]) for k, h in enumerate(m.h_over_r)]))
         log("expansion ratio (r_max - r)/r (Fig. 11)")

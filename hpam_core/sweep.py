@@ -17,8 +17,7 @@ import numpy as np
 
 from ._blas import single_thread_blas
 from .design import MuscleDesign
-from .result import ConvergenceError, SolveResult
-from .solver import solve
+from .solver import ConvergenceError, SolveResult, solve
 
 
 @dataclass(frozen=True)

@@ -31,16 +31,6 @@ def design_from_args(args: argparse.Namespace) -> MuscleDesign:
     return d.with_(**changes) if changes else d
 
 
-def format_table(headers: list[str], rows: list[list], fmt: str = "{:>12}") -> str:
-    """A plain fixed-width text table."""
-    w = max(12, *(len(h) + 2 for h in headers))
-    f = "{:>" + str(w) + "}"
-    lines = ["".join(f.format(h) for h in headers), "".join(f.format("-" * (w - 2)) for _ in headers)]
-    for r in rows:
-        lines.append("".join(f.format(x if isinstance(x, str) else f"{x:.6g}") for x in r))
-    return "\n".join(lines)
-
-
 def progress_bar(total: int, enabled: bool, *, desc: str, unit: str, noun: str):
     """A tqdm bar when tqdm is importable (and wanted), else plain lines, or nothing.
 

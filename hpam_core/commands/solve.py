@@ -8,7 +8,8 @@ import numpy as np
 
 from ..solver import METHODS
 from ..sweep import sweep
-from . import add_design_arguments, design_from_args, format_table
+from ..text import format_table
+from . import add_design_arguments, design_from_args
 
 FRACTIONS = (0.01, 0.05, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
 

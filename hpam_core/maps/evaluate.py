@@ -26,8 +26,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from ..design import MuscleDesign
-from ..result import ConvergenceError
-from ..solver import DEFAULT_OPTIONS, METHODS
+from ..solver import DEFAULT_OPTIONS, METHODS, ConvergenceError
 from ..sweep import max_contraction, sweep
 
 DEFAULT_P_KPA = (20.0, 50.0)

@@ -3,8 +3,7 @@ import pytest
 
 from hpam_core import reference as ref
 from hpam_core.design import paper_design, preset
-from hpam_core.result import ConvergenceError
-from hpam_core.solver import solve, solve_or_raise
+from hpam_core.solver import ConvergenceError, solve, solve_or_raise
 
 
 def straight(h_over_r, n_joints=30):
@@ -142,3 +141,12 @@ def test_symmetry_is_not_imposed_saddle_is_left():
     assert np.max(np.abs(rad - rad[::-1])) > 1e-4  # not mirror-symmetric about mid-height
     mid = np.diff(P, axis=0)[(d.n_joints - 1) // 2]
     assert abs(mid[0]) > 1e-3 * d.link_mm  # the middle link is tilted off vertical
+
+
+def test_every_status_has_a_message_and_results_carry_the_enum():
+    from hpam_core import Status
+    from hpam_core.solver import STATUS_MESSAGES
+
+    assert set(STATUS_MESSAGES) == set(Status)
+    r = solve(preset("table1-a60"), 50.0, options={"maxiter": 1})
+    assert r.status is Status.MAX_ITER and r.message == Status.MAX_ITER.message

@@ -1,4 +1,5 @@
-"""The result of one equilibrium solve, in the manner of scipy's OptimizeResult."""
+"""The result of one equilibrium solve, in the manner of scipy's OptimizeResult; the error a
+solve that must succeed raises."""
 
 from __future__ import annotations
 
@@ -6,16 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-STATUS_MESSAGES = {
-    0: "converged to a strict local maximum of f (first- and second-order conditions hold)",
-    1: "iteration limit reached before convergence",
-    2: "line search failed: no step improves the merit function",
-    3: "converged to a stationary point that is not a local maximum (saddle)",
-    4: "non-finite values met during the solve",
-    5: "baseline optimizer reported failure",
-    6: "converged, but the result violates the azimuth bounds (16) of the paper",
-    7: "baseline optimizer stopped, but first-order conditions do not hold to the tolerance",
-}
+from .status import Status
 
 
 class ConvergenceError(RuntimeError):
@@ -50,7 +42,7 @@ class SolveResult:
     r_max_mm: float
     expansion: float
     success: bool
-    status: int
+    status: Status
     message: str
     nit: int
     nfev: int
@@ -64,7 +56,7 @@ class SolveResult:
 
     def __repr__(self) -> str:  # short, readable
         return (
-            f"SolveResult(success={self.success}, status={self.status}, method={self.method!r}, "
+            f"SolveResult(success={self.success}, status={int(self.status)}, method={self.method!r}, "
             f"eps={self.eps:.6f}, force_n={self.force_n:.6g}, r_max_mm={self.r_max_mm:.4f}, "
             f"nit={self.nit}, message={self.message!r})"
         )

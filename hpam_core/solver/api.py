@@ -1,0 +1,191 @@
+"""The public entry :func:`solve` (one function, ``method=``, an ``options`` dict) and the
+measurement of a returned point into a :class:`SolveResult`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._blas import single_thread_blas
+from ..design import MuscleDesign
+from ..energy import energy_terms
+from .kkt import KKTPoint, kkt_point, tangent_max_eig
+from .newton import newton
+from .options import AZIMUTH_RESULT_TOL, RESULT_SLACK, SolverOptions
+from .problem import ChainProblem, azimuth_violations, guess_h_min, initial_shape
+from .result import ConvergenceError, SolveResult
+from .slsqp import slsqp
+from .status import Status
+
+
+def _check_p(p_kpa) -> float:
+    try:
+        p = float(p_kpa)
+    except (TypeError, ValueError):
+        raise ValueError(f"p_kpa must be a real number, got {p_kpa!r}") from None
+    if not math.isfinite(p) or p <= 0.0:
+        raise ValueError(f"p_kpa must be finite and > 0 kPa, got {p}")
+    return p
+
+
+def target_height(design: MuscleDesign, h_mm, eps) -> float | None:
+    """The fixed height (mm) asked for by ``h_mm`` or ``eps``, or None (free height)."""
+    if h_mm is not None and eps is not None:
+        raise ValueError("give h_mm or eps, not both")
+    if eps is not None:
+        e = float(eps)
+        if not math.isfinite(e) or not 0.0 < e < 1.0:
+            raise ValueError(f"eps must be in (0, 1) (0 is the singular relaxed state), got {eps}")
+        return design.h_max_mm * (1.0 - e)
+    if h_mm is not None:
+        h = float(h_mm)
+        if not math.isfinite(h) or not 0.0 < h < design.h_max_mm:
+            raise ValueError(
+                f"h_mm must be in (0, h_max_mm = {design.h_max_mm}) mm "
+                f"(h_max is the singular relaxed state), got {h_mm}"
+            )
+        return h
+    return None
+
+
+def _judge(prob: ChainProblem, pt: KKTPoint, status: Status, method: str,
+           opts: SolverOptions) -> tuple[Status, float | None, bool]:
+    """The final status from the method's own verdict and the measured KKT conditions, the
+    tangent-space eigenvalue (if asked for) and whether second-order sufficiency holds."""
+    ok_first = pt.stat <= RESULT_SLACK * opts.tol and pt.cres <= RESULT_SLACK * opts.ctol
+    tmax = tangent_max_eig(pt.W, pt.J) if opts.eig else None
+    second_ok = pt.certified or (tmax is not None and tmax <= opts.curv_tol)
+    baseline_stopped = status in (Status.CONVERGED, Status.BASELINE_FAILED)
+    if baseline_stopped and not ok_first:
+        status = Status.MAX_ITER if method == "newton" else Status.BASELINE_NOT_STATIONARY
+    elif baseline_stopped and not second_ok:
+        status = Status.SADDLE
+    elif status == Status.BASELINE_FAILED:
+        status = Status.CONVERGED  # SLSQP complained, but the point passes both checks
+    if status == Status.CONVERGED and azimuth_violations(prob.d, pt.P, AZIMUTH_RESULT_TOL):
+        status = Status.AZIMUTH_BOUNDS_VIOLATED
+    return status, tmax, second_ok
+
+
+def build_result(prob: ChainProblem, pt: KKTPoint, status: Status, nit: int, method: str,
+                 opts: SolverOptions) -> SolveResult:
+    """Measure the point ``pt`` the method stopped at into a :class:`SolveResult`."""
+    d = prob.d
+    P = pt.P
+    terms = energy_terms(P, d, prob.p_mpa)
+    h = float(P[-1, 2])
+    force = 0.0 if prob.free_h else prob.force(pt.G, pt.lam, P)
+    r_max = float(np.max(np.hypot(P[:, 0], P[:, 1])))
+    status, tmax, second_ok = _judge(prob, pt, status, method, opts)
+    if not (np.all(np.isfinite(P)) and np.isfinite(terms.f) and np.isfinite(force)):
+        status = Status.NON_FINITE
+    return SolveResult(
+        joints=P,
+        h_mm=h,
+        eps=1.0 - h / d.h_max_mm,
+        p_kpa=prob.p_mpa * 1000.0,
+        f=terms.f,
+        volume_mm3=terms.volume_mm3,
+        e_rubber=terms.e_rubber,
+        e_fiber=terms.e_fiber,
+        force_n=force,
+        r_max_mm=r_max,
+        expansion=(r_max - d.r_mm) / d.r_mm,
+        success=status == Status.CONVERGED,
+        status=status,
+        message=status.message,
+        nit=nit,
+        nfev=prob.nfev,
+        constraint_residual=pt.cres,
+        stationarity=pt.stat,
+        tangent_max_eig=tmax,
+        second_order=second_ok,
+        max_contraction=prob.free_h,
+        method=method,
+        multipliers=pt.lam,
+    )
+
+
+def _run_newton(prob: ChainProblem, P0: np.ndarray, opts: SolverOptions):
+    out = newton(prob, prob.pack(P0), opts)
+    pt = out.point if out.point is not None else kkt_point(prob, prob.joints(out.x))
+    return pt, out.status, out.nit
+
+
+def _run_slsqp(prob: ChainProblem, P0: np.ndarray, opts: SolverOptions):
+    P, res, nfev = slsqp(prob.d, prob.p_kpa, prob.h_mm, P0, opts)
+    prob.nfev = nfev
+    status = Status.CONVERGED if res.success else Status.BASELINE_FAILED
+    return kkt_point(prob, P), status, int(res.nit)
+
+
+# method name -> runner(problem, start joints, options) -> (KKT point, status, iterations)
+_METHODS = {"newton": _run_newton, "slsqp": _run_slsqp}
+METHODS = tuple(_METHODS)
+
+
+def solve(
+    design: MuscleDesign,
+    p_kpa: float,
+    h_mm: float | None = None,
+    *,
+    eps: float | None = None,
+    method: str = "newton",
+    x0: np.ndarray | None = None,
+    options: dict | None = None,
+) -> SolveResult:
+    """Equilibrium of ``design`` at gauge pressure ``p_kpa`` (kPa).
+
+    With ``h_mm`` (mm) or ``eps`` (contraction, h = h_max (1 - eps)) the height is fixed
+    (eq. 20 on); with neither, the height is free and the result is the maximum contraction.
+    ``method``: ``"newton"`` (default; :mod:`hpam_core.solver.newton`) or ``"slsqp"`` (the
+    paper's baseline; :mod:`hpam_core.solver.slsqp`).
+    ``x0``: starting joints (N, 3) (e.g. a previous result's ``joints``; its height is moved to
+    the target). ``options``: ``tol``, ``ctol``, ``maxiter``, ``curv_tol``, ``eig`` (see
+    ``DEFAULT_OPTIONS``); ``light_check`` (newton, default True: gradient-only convergence checks
+    after a certified step from a near-converged point); ``jac`` ("2-point" or "exact") and
+    ``ftol`` (slsqp). Unknown options warn.
+
+    Returns a :class:`SolveResult`; check ``success`` (a failed solve says why in ``message``).
+
+    >>> from hpam_core import preset, solve
+    >>> res = solve(preset("table1-a60"), p_kpa=50)
+    >>> res.success, round(res.eps, 3)  # doctest: +SKIP
+    (True, 0.2)
+    """
+    if method not in _METHODS:
+        raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
+    if not isinstance(design, MuscleDesign):
+        raise ValueError(f"design must be a MuscleDesign, got {type(design).__name__}")
+    p = _check_p(p_kpa)
+    h = target_height(design, h_mm, eps)
+    opts = SolverOptions.from_dict(options, method)
+    prob = ChainProblem(design, p, h)
+    if x0 is None:
+        P0 = initial_shape(design, h if h is not None else guess_h_min(design))
+    else:
+        P0 = np.array(x0, dtype=float)
+        if P0.shape != (design.n_joints, 3) or not np.all(np.isfinite(P0)):
+            raise ValueError(
+                f"x0 must be a finite array of shape ({design.n_joints}, 3), got {P0.shape}"
+            )
+        if h is not None and abs(P0[-1, 2] - h) > 0:
+            P0 = P0.copy()
+            P0[:, 2] *= h / P0[-1, 2]
+    with single_thread_blas():
+        pt, status, nit = _METHODS[method](prob, P0, opts)
+        return build_result(prob, pt, status, nit, method, opts)
+
+
+def solve_or_raise(*args, **kw) -> SolveResult:
+    """Like :func:`solve`, but raises :class:`ConvergenceError` unless ``success``."""
+    res = solve(*args, **kw)
+    if not res.success:
+        raise ConvergenceError(
+            f"solve did not converge: {res.message} (status {int(res.status)}, nit {res.nit}, "
+            f"stationarity {res.stationarity:.2e}, constraint residual "
+            f"{res.constraint_residual:.2e}, eps {res.eps:.5f})",
+            res,
+        )
+    return res

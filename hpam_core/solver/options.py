@@ -1,0 +1,109 @@
+"""Solver options (what a caller may set) and the solver's internal tolerances (what it may not),
+each with the reason for its value.
+
+Relative quantities: stationarity is max |grad of the Lagrangian| / max |grad f| on the free
+variables, the link residual max |c_k| / L, curvatures are eigenvalues relative to the largest
+magnitude, step lengths are in units of the link length L.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, fields
+
+DEFAULT_OPTIONS = {
+    "tol": 1e-9,  # stationarity, relative to max |grad f|
+    "ctol": 1e-9,  # link length residual, relative to L (2e-9 mm on a 2 mm link)
+    "maxiter": 200,
+    "curv_tol": 1e-9,  # tangent-space eigenvalue (relative) above which a point is a saddle
+    "eig": False,  # report the tangent-space eigenvalue (costs one eigen-decomposition)
+}
+
+# options that only some methods read (they are not in DEFAULT_OPTIONS, whose content is recorded
+# in the metadata of force tables)
+EXTRA_OPTIONS = ("light_check", "jac", "ftol")
+
+# ---- Newton: convergence and certification -------------------------------------------------
+# After a full Newton step from a point already this close (stationarity) and certified, the next
+# check needs the gradient only: the Hessian moved by O(1e-5) relative, far inside the certified
+# curvature margin (~1e-3), so the previous certificate stands.
+LIGHT_CHECK_STAT = 1e-5
+# Inside this region (stationarity, link residual) Newton converges quadratically: a certified
+# step is taken whole, without a line search; the next iteration's check verifies it.
+FULL_STEP_STAT = 1e-4
+FULL_STEP_CRES = 1e-6
+# An azimuth bound held as an equality is released when its multiplier is positive beyond this
+# (relative to max |grad f|): at a maximum of f the multipliers of active bounds are <= 0.
+BOUND_MULTIPLIER_TOL = 1e-7
+# Active-set changes allowed per joint before the set is frozen (guards against cycling).
+ACTIVE_CHANGES_PER_JOINT = 4
+# Penalty weights rho / max|diag W| tried for the Cholesky certificate of W + rho J^T J
+# (Finsler's lemma: some rho > 0 works iff W is positive definite on null(J)).
+CERTIFICATE_RHOS = (1.0, 1e2, 1e4)
+
+# ---- Newton: steps off saddles and on indefinite tangent Hessians ----------------------------
+MAX_SADDLE_ESCAPES = 5  # perturbations along negative curvature before giving up (status SADDLE)
+SADDLE_STEPS_L = (0.3, 0.1, 0.03, 0.01)  # trial step lengths along the negative mode, links
+# Each eigen-component of a flipped-curvature step is capped at this fraction of a link (a box
+# trust region): soft or negative modes cannot swamp the rest of the step.
+STEP_CAP_L = 0.25
+# Near a saddle the gradient has no grip on the negative mode: step at least this far along it.
+NEGATIVE_MODE_STEP_L = 0.05
+CURVATURE_FLOOR = 1e-8  # |eigenvalue| floor (relative) when curvature is flipped: no huge steps
+
+# ---- Newton: line search on the l1 merit function --------------------------------------------
+ARMIJO = 1e-4  # sufficient decrease, a fraction of the predicted decrease
+LINE_SEARCH_STEPS = 40  # halvings before the line search fails (2^-40: round-off)
+# Penalty weight mu >= MERIT_MULTIPLIER_FACTOR * max |lambda| (exact-penalty condition > 1).
+MERIT_MULTIPLIER_FACTOR = 2.0
+MERIT_FLOOR = 1e-12
+# At round-off level no merit decrease is measurable: a step is accepted anyway when the point is
+# already within this factor of the tolerances.
+ROUNDOFF_ACCEPT = 1e3
+
+# ---- results ---------------------------------------------------------------------------------
+# A returned point counts as first-order stationary within this factor of tol and ctol (SLSQP's
+# points are re-measured in the Cartesian form, which loses a little to round-off).
+RESULT_SLACK = 10.0
+AZIMUTH_TOL = 1e-9  # rad: a link outside the bounds (16) by more is held by the active set
+AZIMUTH_RESULT_TOL = 1e-6  # rad: a returned link outside the bounds by more is a violation
+VERTICAL_LINK = 1e-9  # horizontal length / L below which a link has no azimuth
+
+# ---- SLSQP baseline --------------------------------------------------------------------------
+# SLSQP stops on its own ftol; its stationarity is judged at a tolerance it can reach with
+# finite-difference gradients, unless the caller sets one.
+SLSQP_TOL = 1e-6
+SLSQP_CTOL = 1e-8
+SLSQP_FTOL_FD = 1e-10  # finite-difference gradients: below this the noise decides
+SLSQP_FTOL_EXACT = 1e-12
+SLSQP_MAXITER = 10000
+SLSQP_BOUND_MARGIN = 1e-9  # rad: start azimuths moved this far inside the bounds (16)
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """The options of one solve, validated (see :func:`hpam_core.solve`)."""
+
+    tol: float = DEFAULT_OPTIONS["tol"]
+    ctol: float = DEFAULT_OPTIONS["ctol"]
+    maxiter: int = DEFAULT_OPTIONS["maxiter"]
+    curv_tol: float = DEFAULT_OPTIONS["curv_tol"]
+    eig: bool = DEFAULT_OPTIONS["eig"]
+    light_check: bool = True  # newton: gradient-only checks after a certified near step
+    jac: str = "2-point"  # slsqp: "2-point" (the paper's recipe) or "exact"
+    ftol: float | None = None  # slsqp: None is SLSQP_FTOL_FD or SLSQP_FTOL_EXACT
+
+    @classmethod
+    def from_dict(cls, options: dict | None, method: str) -> SolverOptions:
+        """Defaults overridden by ``options``; unknown keys warn and are ignored."""
+        known = {f.name for f in fields(cls)}
+        given = {}
+        for k, v in (options or {}).items():
+            if k not in known:
+                warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=3)
+                continue
+            given[k] = v
+        if method == "slsqp":
+            given.setdefault("tol", SLSQP_TOL)
+            given.setdefault("ctol", SLSQP_CTOL)
+        return cls(**given)

@@ -1,0 +1,191 @@
+"""The equilibrium problem of one fiber in Cartesian coordinates: variables, constraints, starts.
+
+Maximise f(P) = pV - E_rubber - N_fiber E_fiber (eq. 3) over the joints P (N, 3) of one fiber,
+joint 1 fixed at (r, 0, 0), joint N at (r cos a, r sin a, h), subject to one constraint per link,
+c_k = (|P_{k+1} - P_k|^2 - L^2) / (2L) = 0 (k = 1..N-1), and to the azimuth bounds (16) held as
+equalities while active. The solver minimises g = -f; multipliers lam satisfy
+grad g + J^T lam = 0. Free variables: the interior joints 2..N-1, plus z_N when the height is
+free (maximum contraction); for alpha = 0 the y coordinates are not variables (the fiber lies in
+the plane y = 0).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..design import MuscleDesign
+from ..energy import objective
+from .options import AZIMUTH_TOL, VERTICAL_LINK
+
+
+class ChainProblem:
+    """Free variables, constraints and Lagrangian Hessian of one solve (``h_mm`` None: free
+    height). Holds the active set of azimuth bounds and the function-evaluation counter."""
+
+    def __init__(self, design: MuscleDesign, p_kpa: float, h_mm: float | None):
+        self.d = design
+        self.p_kpa = p_kpa
+        self.h_mm = h_mm  # None: free height
+        self.p_mpa = p_kpa / 1000.0
+        self.N = design.n_joints
+        self.L = design.link_mm
+        a = design.alpha_rad
+        r = design.r_mm
+        self.A = np.array([r, 0.0, 0.0])
+        self.B = np.array([r * math.cos(a), r * math.sin(a), 0.0 if h_mm is None else h_mm])
+        self.free_h = h_mm is None
+        N = self.N
+        cols = list(range(3, 3 * (N - 1)))
+        if design.alpha_deg == 0.0:
+            # bounds (16) read 0 <= theta <= pi, i.e. dy >= 0 for every link, and sum dy = 0:
+            # the fiber lies in the plane y = 0, so the y coordinates are not variables
+            cols = [c for c in cols if c % 3 != 1]
+        if self.free_h:
+            cols.append(3 * (N - 1) + 2)
+        self.cols = np.array(cols)
+        self._contiguous = design.alpha_deg != 0.0 and not self.free_h
+        self._template = np.concatenate([self.A, np.zeros(3 * (N - 2)), self.B])
+        self.n = len(cols)
+        self.active: list[tuple[int, int]] = []  # azimuth bounds (16) held as equalities
+        beta = design.alpha_rad + math.pi
+        # b_lo = dy >= 0 (theta >= 0), b_hi = sin(beta) dx - cos(beta) dy >= 0 (theta <= beta)
+        self._bound_dir = np.array([[0.0, 1.0], [math.sin(beta), -math.cos(beta)]])
+        self._beta = beta
+        self.nfev = 0
+        # constant Hessian pattern of the link constraints: c_k = (|d_k|^2 - L^2) / (2L)
+        k = np.arange(N - 1)
+        self._k = k
+        n3 = 3 * N
+        j = np.arange(n3)
+        self._diag_idx = j * n3 + j
+        o = np.arange(3 * (N - 1))
+        self._off_idx = o * n3 + o + 3
+        self._off_idx_t = (o + 3) * n3 + o
+
+    @property
+    def m(self) -> int:
+        """Number of equality constraints: N - 1 links, then the active azimuth bounds."""
+        return self.N - 1 + len(self.active)
+
+    def joints(self, x: np.ndarray) -> np.ndarray:
+        """Free variables (n,) -> joints (N, 3) in mm."""
+        P = self._template.copy()
+        P[self.cols] = x
+        return P.reshape(self.N, 3)
+
+    def pack(self, P: np.ndarray) -> np.ndarray:
+        """Joints (N, 3) -> free variables (n,)."""
+        return np.asarray(P, dtype=float).reshape(-1)[self.cols].copy()
+
+    def value(self, x) -> float:
+        """g = -f (N mm) at the free variables x (counts one function evaluation)."""
+        self.nfev += 1
+        f, _, _ = objective(self.joints(x), self.d, self.p_mpa, 0)
+        return -float(f)
+
+    def cons(self, P) -> tuple[np.ndarray, np.ndarray]:
+        """c (m,) in mm and the full Jacobian (m, 3N): link lengths, then the active bounds."""
+        D = np.diff(P, axis=0)
+        c = (np.einsum("ij,ij->i", D, D) - self.L**2) / (2.0 * self.L)
+        N = self.N
+        J = np.zeros((self.m, N, 3))
+        k = self._k
+        J[k, k] = -D / self.L
+        J[k, k + 1] = D / self.L
+        if self.active:
+            links = np.array([a[0] for a in self.active])
+            dirs = self._bound_dir[[a[1] for a in self.active]]
+            c = np.concatenate([c, np.einsum("ij,ij->i", D[links, :2], dirs)])
+            rows = np.arange(N - 1, self.m)
+            J[rows, links, :2] = -dirs
+            J[rows, links + 1, :2] = dirs
+        return c, J.reshape(self.m, 3 * N)
+
+    def violated_bounds(self, P, tol: float = AZIMUTH_TOL) -> list[tuple[int, int]]:
+        """Links not held whose azimuth left [0, alpha + pi] (bounds 16), with the nearer side."""
+        held = {a[0] for a in self.active}
+        return [v for v in azimuth_violations(self.d, P, tol) if v[0] not in held]
+
+    def update_active(self, P) -> bool:
+        """Release held links that crossed to the opposite ray of their bound line (they are then
+        inside the bounds), add links that left the bounds. True if the set changed."""
+        D = np.diff(P, axis=0)[:, :2]
+        rays = np.array([[1.0, 0.0], [math.cos(self._beta), math.sin(self._beta)]])
+        keep = [a for a in self.active if D[a[0]] @ rays[a[1]] > 0.0]
+        changed = len(keep) != len(self.active)
+        self.active[:] = keep
+        new = self.violated_bounds(P)
+        self.active.extend(new)
+        return changed or bool(new)
+
+    def lagrangian_hessian(self, H: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """(H + sum_k lam_k Hess(c_k)) restricted to the free variables. H: (3N, 3N), consumed."""
+        s = lam[: self.N - 1] / self.L  # the bounds are linear: no curvature
+        Hf = H.reshape(-1)
+        Hf[self._diag_idx] += np.repeat(np.concatenate([s, [0.0]]) + np.concatenate([[0.0], s]), 3)
+        s3 = np.repeat(s, 3)
+        Hf[self._off_idx] -= s3
+        Hf[self._off_idx_t] -= s3
+        if self._contiguous:
+            return H[3 : 3 * (self.N - 1), 3 : 3 * (self.N - 1)]
+        return H[np.ix_(self.cols, self.cols)]
+
+    def force(self, G_full: np.ndarray, lam: np.ndarray, P: np.ndarray) -> float:
+        """F = -df*/dh = d(g + lam.c)/dz_N in N, with g = -f (envelope theorem)."""
+        dz_last = P[-1, 2] - P[-2, 2]
+        return float(G_full[-1] + lam[self.N - 2] * dz_last / self.L)
+
+
+def azimuth_violations(design: MuscleDesign, P: np.ndarray, tol: float = AZIMUTH_TOL):
+    """(link, side) of each link whose azimuth is outside the closed bounds (16), [0, alpha + pi];
+    side 0 is the theta = 0 bound, 1 the theta = alpha + pi bound (the nearer one). Vertical
+    links have no azimuth and never violate."""
+    D = np.diff(P, axis=0)
+    rho = np.hypot(D[:, 0], D[:, 1])
+    beta = design.alpha_rad + math.pi
+    th = np.mod(np.arctan2(D[:, 1], D[:, 0]), 2 * np.pi)
+    bad = (rho > VERTICAL_LINK * design.link_mm) & (th > beta + tol) & (th < 2 * np.pi - tol)
+    return [(int(k), 1 if th[k] - beta < 2 * np.pi - th[k] else 0) for k in np.nonzero(bad)[0]]
+
+
+# ---------------------------------------------------------------------------------------------
+# Starts
+# ---------------------------------------------------------------------------------------------
+
+
+def initial_shape(design: MuscleDesign, h_mm: float) -> np.ndarray:
+    """A feasible-ish (N, 3) start at height h: the straight fiber compressed to h and bulged
+    radially (a sine profile) until its length is the fiber's, resampled at equal arc length."""
+    N = design.n_joints
+    a = design.alpha_rad
+    r = design.r_mm
+    s = np.linspace(0.0, 1.0, 121)[:, None]
+    A = np.array([r, 0.0, 0.0])
+    B = np.array([r * math.cos(a), r * math.sin(a), h_mm])
+    line = (1.0 - s) * A + s * B
+    rad = np.hypot(line[:, 0], line[:, 1])
+    nrm = np.zeros_like(line)
+    nrm[:, 0] = line[:, 0] / rad
+    nrm[:, 1] = line[:, 1] / rad
+    bump = np.sin(np.pi * s) * nrm
+    total = design.fiber_length_mm
+    # curve length for a range of bulge amplitudes at once, then interpolate the amplitude
+    b = total * np.linspace(0.0, 1.0, 65) ** 2
+    curves = line[None] + b[:, None, None] * bump[None]
+    dc = np.diff(curves, axis=1)
+    lengths = np.sqrt(np.einsum("bsk,bsk->bs", dc, dc)).sum(axis=1)
+    bb = float(np.interp(total, lengths, b))
+    c = line + bb * bump
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
+    t = np.linspace(0.0, arc[-1], N)
+    return np.stack([np.interp(t, arc, c[:, j]) for j in range(3)], -1)
+
+
+def guess_h_min(design: MuscleDesign) -> float:
+    """A start height (mm) for the maximum-contraction solve (the straight-fiber trend of the
+    notes: eps_max ~ 0.54 x / (x + 3), x = h_max / r)."""
+    x = design.h_max_mm / design.r_mm
+    eps = 0.54 * x / (x + 3.0)
+    return design.h_max_mm * (1.0 - eps)
