@@ -2,7 +2,9 @@
 on disk or not there; an interrupted write leaves no half-written file.
 
 Both helpers write to a temporary file in the target's directory (same file system, so the
-final ``os.replace`` is atomic), and remove it if anything fails.
+final ``os.replace`` is atomic), and remove it if anything fails. :func:`check_file_target` and
+:func:`check_dir_target` say up front (a ``ValueError`` naming the path) whether a write can
+succeed, so a command fails before its long work, not after it.
 """
 
 from __future__ import annotations
@@ -11,6 +13,52 @@ import contextlib
 import os
 import tempfile
 from pathlib import Path
+
+
+def _first_existing(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _check_writable_dir(base: Path, what: str, path: Path) -> None:
+    """Create and remove a probe file in ``base``: permissions alone do not tell (root, a
+    read-only mount, /proc)."""
+    if not base.is_dir():
+        raise ValueError(f"{what} {str(path)!r}: {str(base)!r} is not a directory")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".hpam-probe.", dir=base)
+    except OSError as exc:
+        raise ValueError(f"{what} {str(path)!r}: cannot write in {str(base)!r} "
+                         f"({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(probe)
+
+
+def check_file_target(path: str | os.PathLike, suffix: str | None = None,
+                      what: str = "output file") -> Path:
+    """``path`` as a Path if a file can be written there atomically, else ``ValueError``.
+
+    It may exist (as a file: it is replaced) or not (missing parent directories are created by
+    :func:`atomic_target`); a directory, a directory that cannot be written or the wrong
+    ``suffix`` (e.g. ``".rrd"``) is an error naming ``what`` and the path."""
+    path = Path(path).expanduser()
+    if suffix is not None and path.suffix != suffix:
+        raise ValueError(f"{what} must end in {suffix}, got {str(path)!r}")
+    if path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is a directory")
+    _check_writable_dir(_first_existing(path.parent), what, path)
+    return path
+
+
+def check_dir_target(path: str | os.PathLike, what: str = "output directory") -> Path:
+    """``path`` as a Path if files can be written into it (it is a writable directory or can be
+    created), else ``ValueError`` naming ``what`` and the path."""
+    path = Path(path).expanduser()
+    if path.exists() and not path.is_dir():
+        raise ValueError(f"{what} {str(path)!r} is not a directory")
+    _check_writable_dir(_first_existing(path), what, path)
+    return path
 
 
 @contextlib.contextmanager

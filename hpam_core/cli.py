@@ -1,4 +1,10 @@
-"""The ``hpam`` command line: one sub-command per module in ``hpam_core.commands``."""
+"""The ``hpam`` command line (also ``python -m hpam_core``).
+
+Each sub-command is one module of ``hpam_core.commands`` that defines ``add_parser(subparsers)``
+and sets a ``func`` default on its parser. A user error (bad input, a path that cannot be
+written, a solve that does not converge, Ctrl-C) ends in one line on stderr and a non-zero exit
+status: 2 for bad input, 1 for a failed solve or a file-system error, 130 for Ctrl-C.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +12,9 @@ import argparse
 import importlib
 import sys
 
-# each module defines add_parser(subparsers) and sets a ``func`` default on its parser
+from . import __version__
+from .result import ConvergenceError
+
 COMMANDS = (
     "hpam_core.commands.solve",
     "hpam_core.commands.table",
@@ -15,22 +23,73 @@ COMMANDS = (
     "hpam_core.commands.map",
 )
 
+DESCRIPTION = (
+    "Hyperboloidal pneumatic artificial muscles (h-PAM): solve one muscle, build and inspect "
+    "force tables, map the design space, draw the paper's figures, replay recordings. "
+    "'hpam COMMAND --help' describes each command."
+)
+
+EXIT_BAD_INPUT = 2  # argparse's own status for a usage error
+EXIT_FAILED = 1
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
+
+
+class HelpFormatter(argparse.HelpFormatter):
+    """Appends ``(default: X)`` to an option's help when it has a default worth showing (not
+    None, not a flag's False, not already written in the help)."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        help_ = action.help or ""
+        d = action.default
+        if (
+            action.option_strings
+            and d not in (None, False, argparse.SUPPRESS)
+            and "default" not in help_
+            and not isinstance(action, argparse._HelpAction)
+        ):
+            help_ += " (default: %(default)s)"
+        return help_
+
+
+class Parser(argparse.ArgumentParser):
+    """ArgumentParser with :class:`HelpFormatter`; sub-parsers inherit the class."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
+
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hpam", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser = Parser(prog="hpam", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"hpam {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(name).add_parser(sub)
     return parser
 
 
+def _command_name(args: argparse.Namespace) -> str:
+    sub = getattr(args, "table_command", None)
+    return f"hpam {args.command}" + (f" {sub}" if sub else "")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    name = _command_name(args)
     try:
         return int(args.func(args) or 0)
     except ValueError as exc:  # bad input: a clear message, not a traceback
-        print(f"hpam {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except ConvergenceError as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except OSError as exc:  # what the up-front path checks could not foresee (a full disk)
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print(f"{name}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -50,6 +50,7 @@ MEASURED_A60_50KPA = {"initial_force_n": 184.0, "eps_max": 0.151, "ratio_to_simu
 FIG_DESIGN_KW = {"fiber_bending": False}
 
 FIGURES = ("fig10", "fig11", "fig12", "fig15", "fig16")
+MATPLOTLIB_HINT = "the figures need matplotlib: pip install 'hpam[plot]' (or pip install matplotlib)"
 
 
 def _mpl():
@@ -57,9 +58,7 @@ def _mpl():
     try:
         from matplotlib.figure import Figure
     except ImportError:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "the figures need matplotlib: pip install 'hpam[plot]' (or pip install matplotlib)"
-        ) from None
+        raise ImportError(MATPLOTLIB_HINT) from None
     return Figure
 
 

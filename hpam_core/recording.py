@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_target
+from .atomic import atomic_target, check_file_target
 from .geometry import fiber_strips, surface_mesh
 from .sweep import SweepResult
 
@@ -23,8 +23,7 @@ def atomic_recording(path: str | os.PathLike, application_id: str = "hpam"):
     """Yield a RecordingStream that saves to a temporary file, renamed to ``path`` on success."""
     import rerun as rr
 
-    if Path(path).suffix != ".rrd":
-        raise ValueError(f"recording path must end in .rrd, got {str(path)!r}")
+    check_file_target(path, suffix=".rrd", what="recording path")
     with atomic_target(path) as tmp:
         rec = rr.RecordingStream(application_id)
         try:

@@ -10,13 +10,13 @@ from ..design import PRESETS, MuscleDesign, preset
 def add_design_arguments(p: argparse.ArgumentParser) -> None:
     """--preset plus per-field overrides, shared by every command that takes a design."""
     p.add_argument("--preset", default="table1-a60", help=f"one of {sorted(PRESETS)}")
-    p.add_argument("--r-mm", type=float, help="end radius r (mm)")
-    p.add_argument("--h-max-mm", type=float, help="relaxed height h_max (mm)")
-    p.add_argument("--alpha-deg", type=float, help="fiber offset angle alpha (deg)")
-    p.add_argument("--t-mm", type=float, help="rubber thickness t (mm)")
-    p.add_argument("--n-joints", type=int, help="joints per fiber N")
+    p.add_argument("--r-mm", type=float, help="end radius r (mm; default: the preset's)")
+    p.add_argument("--h-max-mm", type=float, help="relaxed height h_max (mm; default: the preset's)")
+    p.add_argument("--alpha-deg", type=float, help="fiber offset angle alpha (deg; default: the preset's)")
+    p.add_argument("--t-mm", type=float, help="rubber thickness t (mm; default: the preset's)")
+    p.add_argument("--n-joints", type=int, help="joints per fiber N (default: the preset's)")
     p.add_argument("--no-bending", action="store_true", help="switch fiber bending off")
-    p.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure")
+    p.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure (default: the preset's)")
 
 
 def design_from_args(args: argparse.Namespace) -> MuscleDesign:

@@ -8,11 +8,13 @@ e.g. ``workspace`` (the arm's tip workspace, from hpam_robot), so this layer nev
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import time
 from importlib.metadata import entry_points
-from pathlib import Path
 
-from ..figures import FIGURES
+from ..atomic import check_dir_target
+from ..figures import FIGURES, MATPLOTLIB_HINT
+from ..pool import worker_pool
 
 
 def plugin_plots() -> dict:
@@ -24,40 +26,40 @@ def add_parser(sub) -> None:
     p = sub.add_parser("plot", help="recompute the paper's figures as PNGs (needs matplotlib)")
     p.add_argument("figures", nargs="+", choices=list(FIGURES) + ["all"] + list(plugin_plots()),
                    help="which figures ('all' for every one of the paper's)")
-    p.add_argument("--out", default="figures", help="output directory (default: ./figures)")
+    p.add_argument("--out", default="figures", help="output directory")
     p.add_argument("--n", type=int, default=40, help="points per force curve")
     p.add_argument("--workers", type=int, default=None,
-                   help="worker processes for the sweeps (default: CPUs; 1 = in process)")
+                   help="worker processes for the sweeps (default: one per CPU; 1 = in "
+                   "process)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ..figures import make_figures
 
+    # every check before the first figure: matplotlib, the output directory, the numbers
+    if importlib.util.find_spec("matplotlib") is None:
+        raise ValueError(MATPLOTLIB_HINT)
+    out = check_dir_target(args.out, what="--out")
+    if args.n < 4:
+        raise ValueError(f"--n must be >= 4, got {args.n}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
     plugins = plugin_plots()
     extra = [n for n in dict.fromkeys(args.figures) if n in plugins]
     names = list(FIGURES) if "all" in args.figures else [
         n for n in dict.fromkeys(args.figures) if n not in plugins]
     for name in extra:
-        path = plugins[name].load()(Path(args.out))
+        path = plugins[name].load()(out)
         print(f"wrote {path}")
     if not names:
         return 0
-    if args.n < 4:
-        raise ValueError(f"--n must be >= 4, got {args.n}")
     t0 = time.perf_counter()
-    executor = None
-    if args.workers is None or args.workers > 1:
-        from concurrent.futures import ProcessPoolExecutor
-
-        executor = ProcessPoolExecutor(max_workers=args.workers)
-    try:
-        paths = make_figures(names, args.out, executor=executor, n=args.n)
-    except ImportError as exc:
-        raise ValueError(str(exc)) from None
-    finally:
-        if executor is not None:
-            executor.shutdown()
+    if args.workers == 1:
+        paths = make_figures(names, out, n=args.n)
+    else:
+        with worker_pool(args.workers) as executor:
+            paths = make_figures(names, out, executor=executor, n=args.n)
     for name, path in paths.items():
         print(f"wrote {path}")
     print(f"({time.perf_counter() - t0:.1f} s)")

@@ -21,10 +21,28 @@ def has_display() -> bool:
     )
 
 
+RRD_MAGIC = b"RRF"  # an .rrd file starts with RRF0/RRF2 (the format version after it)
+
+
+def check_recording(path: Path) -> None:
+    """``ValueError`` unless ``path`` is a readable file that starts like an .rrd recording."""
+    if path.is_dir():
+        raise ValueError(f"{str(path)!r} is a directory, not a recording (.rrd file)")
+    if not path.exists():
+        raise ValueError(f"file {str(path)!r} does not exist")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(len(RRD_MAGIC))
+    except OSError as exc:
+        raise ValueError(f"cannot read {str(path)!r}: {exc.strerror or exc}") from None
+    if head != RRD_MAGIC:
+        raise ValueError(f"{str(path)!r} is not a Rerun recording (an .rrd file starts with "
+                         f"{RRD_MAGIC.decode()})")
+
+
 def run(args: argparse.Namespace) -> int:
     path = Path(args.file)
-    if not path.is_file():
-        raise ValueError(f"file {str(path)!r} does not exist")
+    check_recording(path)
     exe = Path(sys.executable).with_name("rerun")  # the viewer CLI that rerun-sdk installs
     cmd = ([str(exe)] if exe.is_file() else [sys.executable, "-m", "rerun"]) + [str(path)]
     if not has_display():

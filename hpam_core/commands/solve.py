@@ -6,19 +6,24 @@ import argparse
 
 import numpy as np
 
+from ..atomic import check_file_target
+from ..result import ConvergenceError
 from ..solver import METHODS
 from ..sweep import sweep
 from ..text import format_table
 from . import add_design_arguments, design_from_args
 
 FRACTIONS = (0.01, 0.05, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
+METHOD_NAMES = {"newton": "Newton", "slsqp": "SLSQP"}
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("solve", help="solve one muscle: eps_max, r_max, expansion, force")
     add_design_arguments(p)
-    p.add_argument("--p-kpa", type=float, default=50.0, help="gauge pressure (kPa)")
-    p.add_argument("--method", choices=METHODS, default="newton")
+    p.add_argument("--p-kpa", type=float, default=50.0, help="gauge pressure in kPa")
+    p.add_argument("--method", choices=METHODS, default="newton",
+                   help="newton: this package's solver; slsqp: scipy's SLSQP, the paper's "
+                   "fmincon-SQP approach (a baseline: slower, fails on some designs)")
     p.add_argument(
         "--rrd", metavar="FILE", help="also record the deformation, relaxed to max contraction "
         "(one frame per height) to a Rerun .rrd file"
@@ -27,9 +32,22 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _sweep(d, args, **kw):
+    try:
+        return sweep(d, args.p_kpa, method=args.method, **kw)
+    except ConvergenceError as exc:
+        hint = " (slsqp is the baseline; --method newton solves more designs)" \
+            if args.method != "newton" else ""
+        raise ConvergenceError(f"{exc}{hint}", exc.result) from None
+
+
 def run(args: argparse.Namespace) -> int:
     d = design_from_args(args)
-    s = sweep(d, args.p_kpa, fractions=np.array(FRACTIONS), method=args.method)
+    if args.rrd:  # checked before the solve, not after it
+        check_file_target(args.rrd, suffix=".rrd", what="--rrd")
+        if args.frames < 2:
+            raise ValueError(f"--frames must be >= 2, got {args.frames}")
+    s = _sweep(d, args, fractions=np.array(FRACTIONS))
     m = s.max_result
     print(
         f"design: r={d.r_mm:g} mm, h_max={d.h_max_mm:g} mm, alpha={d.alpha_deg:g} deg, "
@@ -51,12 +69,11 @@ def run(args: argparse.Namespace) -> int:
             ["eps/eps_max", "eps", "h_mm", "F_N", "r_max_mm", "expansion", "V_cm3"], rows
         )
     )
-    print(f"({s.total_iterations} Newton iterations, {1e3 * s.seconds:.1f} ms)")
+    print(f"({s.total_iterations} {METHOD_NAMES.get(args.method, args.method)} iterations, "
+          f"{1e3 * s.seconds:.1f} ms)")
     if args.rrd:
         from ..recording import record_sweep
 
-        if args.frames < 2:
-            raise ValueError(f"--frames must be >= 2, got {args.frames}")
-        rs = sweep(d, args.p_kpa, args.frames, keep_joints=True, method=args.method)
+        rs = _sweep(d, args, n=args.frames, keep_joints=True)
         print(f"recording written: {record_sweep(rs, args.rrd)} ({args.frames + 1} frames)")
     return 0

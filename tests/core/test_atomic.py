@@ -16,3 +16,23 @@ def test_interrupted_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
         f.write(b"new")
     assert target.read_bytes() == b"new"
     assert oct(target.stat().st_mode & 0o777) == "0o644"
+
+
+def test_targets_are_checked_without_writing_anything(tmp_path):
+    from hpam_core.atomic import check_dir_target, check_file_target
+
+    assert check_file_target(tmp_path / "new" / "deeper" / "a.npz", ".npz").name == "a.npz"
+    assert check_dir_target(tmp_path / "figs") == tmp_path / "figs"
+    a_file = tmp_path / "f.npz"
+    a_file.write_bytes(b"x")
+    assert check_file_target(a_file, ".npz") == a_file  # an existing file is replaced
+    for bad, msg in [
+        (lambda: check_file_target(tmp_path, what="--out"), "--out '" + str(tmp_path) + "' is a"),
+        (lambda: check_file_target(a_file / "b.npz", what="--out"), "is not a directory"),
+        (lambda: check_file_target(tmp_path / "a.txt", ".npz", what="--out"),
+         "--out must end in .npz"),
+        (lambda: check_dir_target(a_file, what="--out"), "is not a directory"),
+    ]:
+        with pytest.raises(ValueError, match=msg.replace("(", r"\(")):
+            bad()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.npz"]  # no probe left, no dirs made

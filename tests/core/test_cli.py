@@ -1,5 +1,7 @@
 import re
 
+import pytest
+
 from hpam_core import preset, solve
 from hpam_core.cli import main
 
@@ -30,3 +32,152 @@ def test_solve_rrd_and_replay_without_display(tmp_path, capsys, monkeypatch):
     assert main(["replay", str(path)]) == 0
     assert "no display" in capsys.readouterr().out
     assert main(["replay", str(tmp_path / "missing.rrd")]) == 2
+
+
+# ---- help, version, entry points -------------------------------------------------------------
+def test_version_flag_and_python_dash_m(capsys):
+    import subprocess
+    import sys
+    from importlib.metadata import version
+
+    import hpam_core
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hpam {hpam_core.__version__}"
+    assert version("hpam") == hpam_core.__version__  # one version, pyproject reads it from here
+    r = subprocess.run([sys.executable, "-m", "hpam_core", "--version"], capture_output=True,
+                       text=True, check=True)
+    assert r.stdout.strip() == f"hpam {hpam_core.__version__}"
+
+
+def test_top_level_help_lists_commands_without_internal_notes(capsys):
+    with pytest.raises(SystemExit):
+        main(["--help"])
+    out = capsys.readouterr().out
+    assert "hpam_core.commands" not in out and "``" not in out
+    for cmd in ("solve", "table", "plot", "replay"):
+        assert cmd in out
+
+
+@pytest.mark.parametrize("argv, shown", [
+    (["solve"], ["(default: 50.0)", "(default: newton)", "(default: table1-a60)",
+                 "(default: 40)"]),
+    (["table", "build"], ["(default: 20)", "(default: 32)", "(default: 0.5)"]),
+    (["plot"], ["(default: figures)", "(default: 40)"]),
+])
+def test_option_help_shows_defaults(argv, shown, capsys):
+    with pytest.raises(SystemExit):
+        main(argv + ["--help"])
+    out = " ".join(capsys.readouterr().out.split())  # argparse wraps lines
+    for s in shown:
+        assert s in out
+    assert "(default: None)" not in out and "(default: False)" not in out
+
+
+# ---- user errors: one line, non-zero exit, before the long work --------------------------------
+def _one_line_error(capsys, prefix: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith(prefix), err
+    return err
+
+
+@pytest.fixture
+def no_long_work(monkeypatch):
+    """Make the solve, the table build and the figures fail the test if they start."""
+    import hpam_core.commands.solve as solve_cmd
+    from hpam_core import figures
+    from hpam_core.table import ForceTable
+
+    def started(*a, **k):
+        raise AssertionError("the long work started before the path was checked")
+
+    monkeypatch.setattr(solve_cmd, "sweep", started)
+    monkeypatch.setattr(ForceTable, "build", started)
+    monkeypatch.setattr(figures, "make_figures", started)
+
+
+def test_unwritable_outputs_fail_before_the_work_starts(tmp_path, capsys, no_long_work):
+    a_file = tmp_path / "file.rrd"
+    a_file.write_bytes(b"x")
+    a_dir = tmp_path / "dir.rrd"
+    a_dir.mkdir()
+    cases = [
+        (["solve", "--rrd", str(a_dir)], "is a directory"),
+        (["solve", "--rrd", str(a_file / "x.rrd")], "is not a directory"),
+        (["solve", "--rrd", str(tmp_path / "x.txt")], "must end in .rrd"),
+        (["solve", "--rrd", str(tmp_path / "x.rrd"), "--frames", "1"], "--frames must be >= 2"),
+        (["table", "build", "--out", str(a_dir / "t")], "must end in .npz"),
+        (["table", "build", "--out", str(a_file / "t.npz")], "is not a directory"),
+        (["plot", "fig10", "--out", str(a_file)], "is not a directory"),
+        (["plot", "workspace", "--out", str(a_file / "sub")], "is not a directory"),
+    ]
+    for argv, msg in cases:
+        assert main(argv) == 2, argv
+        err = _one_line_error(capsys, f"hpam {argv[0]}")
+        assert msg in err and "--" in err, (argv, err)
+    npz_dir = tmp_path / "t.npz"
+    npz_dir.mkdir()
+    assert main(["table", "build", "--out", str(npz_dir)]) == 2
+    assert "is a directory" in _one_line_error(capsys, "hpam table build: error: --out")
+
+
+def test_read_only_directory_is_refused_up_front(tmp_path, capsys, no_long_work):
+    import os
+
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o555)
+    try:
+        if os.access(ro, os.W_OK):  # root writes anyway: nothing to refuse
+            pytest.skip("running as root: permissions do not stop a write")
+        assert main(["solve", "--rrd", str(ro / "x.rrd")]) == 2
+        assert "cannot write in" in _one_line_error(capsys, "hpam solve: error: --rrd")
+    finally:
+        ro.chmod(0o755)
+
+
+def test_plot_without_matplotlib_prints_the_install_hint(tmp_path, capsys, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "matplotlib", None)  # import matplotlib -> ImportError
+    for fig in ("fig10", "workspace"):
+        assert main(["plot", fig, "--out", str(tmp_path)]) == 2
+        err = _one_line_error(capsys, "hpam plot: error:")
+        assert "pip install 'hpam[plot]'" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_replay_refuses_a_directory_and_a_non_recording(tmp_path, capsys):
+    assert main(["replay", str(tmp_path)]) == 2
+    assert "is a directory" in _one_line_error(capsys, "hpam replay: error:")
+    fake = tmp_path / "fake.rrd"
+    fake.write_text("not a recording")
+    assert main(["replay", str(fake)]) == 2
+    assert "not a Rerun recording" in _one_line_error(capsys, "hpam replay: error:")
+    assert main(["replay", str(tmp_path / "missing.rrd")]) == 2
+    assert "does not exist" in _one_line_error(capsys, "hpam replay: error:")
+
+
+def test_slsqp_output_names_its_iterations(capsys):
+    assert main(["solve", "--preset", "table1-a90", "--t-mm", "0", "--no-bending",
+                 "--n-joints", "8", "--method", "slsqp"]) == 0
+    out = capsys.readouterr().out
+    assert "SLSQP iterations" in out and "Newton" not in out
+    assert main(["solve", "--n-joints", "8"]) == 0
+    assert "Newton iterations" in capsys.readouterr().out
+
+
+def test_a_solve_that_does_not_converge_is_one_line_not_a_traceback(capsys, monkeypatch):
+    import hpam_core.commands.solve as solve_cmd
+    from hpam_core import ConvergenceError
+
+    def failing(*a, **k):  # what `hpam solve --preset table1-a60 --method slsqp` hits (~20 s)
+        raise ConvergenceError("sweep point eps=0.002258 failed from both ends")
+
+    monkeypatch.setattr(solve_cmd, "sweep", failing)
+    assert main(["solve", "--method", "slsqp"]) == 1
+    err = _one_line_error(capsys, "hpam solve: error: sweep point")
+    assert "--method newton" in err

@@ -1,0 +1,77 @@
+"""An interrupted ``hpam table build`` (Ctrl-C, kill -9) leaves no process and no file behind."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
+                                reason="reads process groups from /proc")
+
+# a grid far too large to finish in the test (~1 min on 2 workers): it is always interrupted
+BUILD = ["-m", "hpam_core", "table", "build", "--workers", "2", "--no-progress",
+         "--n-p", "200", "--n-eps", "64", "--out", "t.npz"]
+
+
+def live_members(pgid: int) -> list[int]:
+    """Pids of the processes of group ``pgid`` that still run (zombies excluded: they wait for
+    init to reap them and hold nothing)."""
+    pids = []
+    for d in Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            stat = (d / "stat").read_text()
+        except OSError:
+            continue
+        fields = stat[stat.rindex(")") + 2:].split()  # state ppid pgrp ...
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            pids.append(int(d.name))
+    return pids
+
+
+def start_build(cwd: Path) -> subprocess.Popen:
+    """Start the build in its own process group (as a shell does) and return once its two
+    workers run."""
+    p = subprocess.Popen([sys.executable, *BUILD], cwd=cwd, start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while len(live_members(p.pid)) < 3:  # the parent and its 2 workers
+        if p.poll() is not None or time.monotonic() > deadline:
+            p.kill()
+            raise AssertionError(f"build did not start its workers: {p.communicate()}")
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the solves
+    return p
+
+
+def wait_until_gone(pgid: int, timeout_s: float = 5.0) -> list[int]:
+    deadline = time.monotonic() + timeout_s
+    while (left := live_members(pgid)) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return left
+
+
+def test_ctrl_c_stops_the_build_with_one_line_and_leaves_nothing(tmp_path):
+    p = start_build(tmp_path)
+    os.killpg(p.pid, signal.SIGINT)  # what Ctrl-C in a terminal sends: the whole group
+    _, err = p.communicate(timeout=30)
+    assert p.returncode == 130
+    assert err.strip() == "hpam table build: interrupted"
+    assert wait_until_gone(p.pid) == []
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_kill_9_of_the_build_takes_its_workers_with_it(tmp_path):
+    p = start_build(tmp_path)
+    os.kill(p.pid, signal.SIGKILL)  # the parent only: it cannot clean up
+    p.communicate(timeout=30)
+    left = wait_until_gone(p.pid)
+    for pid in left:  # never leave them running, even when the test fails
+        os.kill(pid, signal.SIGKILL)
+    assert left == []
+    assert list(tmp_path.iterdir()) == []
