@@ -2,7 +2,8 @@
 and the design maps, with three engines behind it.
 
 - ``"serial"``: in this process, one task after another (:class:`SerialExecutor`).
-- ``"process"``: a local ``ProcessPoolExecutor``.
+- ``"process"``: a local ``ProcessPoolExecutor`` (:func:`hpam_core.pool.worker_pool`: its
+  workers ignore Ctrl-C and die with their parent).
 - ``"dask"``: ``dask.distributed`` (the optional extra ``pip install 'hpam[dask]'``): a
   ``LocalCluster`` of single-threaded worker processes on this machine, or a running cluster
   given by its scheduler address (``tcp://host:8786``). Tasks go through the client's
@@ -19,7 +20,9 @@ from __future__ import annotations
 import contextlib
 import os
 from collections.abc import Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
+
+from .pool import worker_pool
 
 ENGINES = ("auto", "serial", "process", "dask")
 
@@ -87,8 +90,8 @@ def open_executor(
         if kind == "serial":
             ex: Executor = SerialExecutor()
             n = 1
-        elif kind == "process":
-            ex = stack.enter_context(ProcessPoolExecutor(max_workers=n))
+        elif kind == "process":  # workers ignore Ctrl-C and die with this process
+            ex = stack.enter_context(worker_pool(n))
         else:
             try:
                 from distributed import Client, LocalCluster
