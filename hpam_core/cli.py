@@ -13,7 +13,7 @@ import importlib
 import sys
 
 from . import __version__
-from .result import ConvergenceError
+from .solver import ConvergenceError
 
 COMMANDS = (
     "hpam_core.commands.solve",

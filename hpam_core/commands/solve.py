@@ -7,8 +7,7 @@ import argparse
 import numpy as np
 
 from ..atomic import check_file_target
-from ..result import ConvergenceError
-from ..solver import METHODS
+from ..solver import METHODS, ConvergenceError
 from ..sweep import sweep
 from ..text import format_table
 from . import add_design_arguments, design_from_args

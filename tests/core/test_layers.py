@@ -35,7 +35,7 @@ def test_library_never_imports_the_cli():
     offenders = []
     for path in CORE.rglob("*.py"):
         rel = path.relative_to(CORE)
-        if rel.parts[0] in ("commands", "cli.py"):
+        if rel.parts[0] in ("commands", "cli.py", "__main__.py"):  # __main__ is the CLI entry
             continue
         for mod, level in _imports(path):
             absolute = mod if level == 0 else ".".join(
