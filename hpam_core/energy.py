@@ -412,3 +412,214 @@ def volume(P: np.ndarray) -> np.ndarray:
     r = np.hypot(P[..., 0], P[..., 1])
     z = P[..., 2]
     return np.sum(_volume_link(r[..., :-1], z[..., :-1], r[..., 1:], z[..., 1:], 0)[0], -1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Design tangents: how the energy constants and the gradient of f move with a design field
+# (used by the implicit-function sensitivities of hpam_core.sensitivity). All exact.
+# ---------------------------------------------------------------------------------------------
+
+#: Continuous design quantities the constants of the energy depend on (per unit of each:
+#: mm, deg, MPa; ``ogden_scale`` is a common factor on the Ogden moduli mu_n, at 1).
+DESIGN_TANGENT_FIELDS = (
+    "r_mm",
+    "h_max_mm",
+    "alpha_deg",
+    "t_mm",
+    "fiber_diameter_mm",
+    "fiber_modulus_mpa",
+    "ogden_scale",
+)
+
+
+@dataclass(frozen=True)
+class ConstantsTangent:
+    """Derivative of each energy constant (see ``constants``) with respect to one design field,
+    per unit of that field; ``link`` is dL/d(field) of the link length L of eq. (5) in mm."""
+
+    r0: np.ndarray  # (N,) mm per unit
+    dz0: float
+    L0: np.ndarray  # (N-1,)
+    area_t: np.ndarray  # (N-1,) mm^3 per unit
+    c_bend: float  # N mm per unit
+    delta2: float  # mm^2 per unit
+    phi_end: float  # rad per unit
+    mu: np.ndarray  # merged Ogden moduli, MPa per unit
+    link: float  # mm per unit
+
+
+def constants_tangent(design: MuscleDesign, name: str) -> ConstantsTangent:
+    """d(constants(design))/d(name), exact, for ``name`` in :data:`DESIGN_TANGENT_FIELDS`.
+
+    The relaxed joints are the straight segment from (r, 0, 0) to (r cos a, r sin a, h_max), so
+    with s_i = i / (N - 1): r0_i = r sqrt(1 - 2 s_i (1 - s_i)(1 - cos a)), dz0 = h_max / (N - 1),
+    L0_i = hypot(r0_{i+1} - r0_i, dz0), area_t_i = pi (r0_i + r0_{i+1}) L0_i t, the link
+    L = hypot(h_max, 2 r sin(a/2)) / (N - 1), c_bend = N_fiber E (pi d^4 / 64) / (2 L),
+    delta2 = (BEND_DELTA L)^2 and phi_end = atan2(dz0, hypot(chord / (N - 1), BEND_DELTA L)).
+    ``alpha_deg`` is per degree. The fiber fields give 0 when ``fiber_bending`` is off (the
+    bending term is then not part of the model).
+    """
+    if name not in DESIGN_TANGENT_FIELDS:
+        raise ValueError(f"unknown design tangent field {name!r}; valid: {DESIGN_TANGENT_FIELDS}")
+    k = constants(design)
+    n = design.n_joints - 1
+    r, h, a, t = design.r_mm, design.h_max_mm, design.alpha_rad, design.t_mm
+    s = np.linspace(0.0, 1.0, design.n_joints)
+    chord = design.chord_mm
+    Lf = design.fiber_length_mm
+    L = design.link_mm
+    zeros_n = np.zeros(design.n_joints)
+    dr0 = zeros_n
+    ddz0 = 0.0
+    dchord = 0.0
+    dh = 0.0
+    dt = 0.0
+    dEI = 0.0
+    dmu = np.zeros_like(k.mu)
+    if name == "r_mm":
+        dr0 = k.r0 / r
+        dchord = 2.0 * math.sin(0.5 * a)
+    elif name == "h_max_mm":
+        ddz0 = 1.0 / n
+        dh = 1.0
+    elif name == "alpha_deg":
+        deg = math.pi / 180.0
+        dr0 = -(r * r) * s * (1.0 - s) * math.sin(a) / k.r0 * deg
+        dchord = r * math.cos(0.5 * a) * deg
+    elif name == "t_mm":
+        dt = 1.0
+    elif name == "fiber_diameter_mm":
+        if design.fiber_bending:
+            dEI = design.fiber_modulus_mpa * math.pi * design.fiber_diameter_mm**3 / 16.0
+    elif name == "fiber_modulus_mpa":
+        if design.fiber_bending:
+            dEI = math.pi * design.fiber_diameter_mm**4 / 64.0
+    elif name == "ogden_scale":
+        dmu = k.mu.copy()
+    ddr = np.diff(dr0)
+    dL0 = (np.diff(k.r0) * ddr + k.dz0 * ddz0) / k.L0
+    rsum = k.r0[:-1] + k.r0[1:]
+    darea = math.pi * ((dr0[:-1] + dr0[1:]) * k.L0 + rsum * dL0) * t + math.pi * rsum * k.L0 * dt
+    dL = (h * dh + chord * dchord) / (Lf * n)
+    c = k.c_bend
+    dc = design.n_fibers * dEI / (2.0 * L) - c * dL / L
+    dd2 = 2.0 * BEND_DELTA**2 * L * dL
+    Q = math.hypot(chord / n, BEND_DELTA * L)
+    dQ = ((chord / n) * (dchord / n) + BEND_DELTA**2 * L * dL) / Q
+    dphi = (Q * ddz0 - k.dz0 * dQ) / (k.dz0**2 + Q * Q)
+    return ConstantsTangent(
+        r0=dr0, dz0=ddz0, L0=dL0, area_t=darea, c_bend=dc, delta2=dd2, phi_end=dphi,
+        mu=dmu, link=dL,
+    )
+
+
+def _rubber_grad_tangent(ra, za, rb, zb, k: _Constants, dk: ConstantsTangent, stretch: str):
+    """Tangent of the per-link rubber gradient over q = (r_a, z_a, r_b, z_b), (..., Lk, 4), at
+    fixed joints, along the constants' tangent ``dk`` (area_t, r0, L0 or dz0, mu)."""
+    r0a, dr0a = k.r0[:-1], dk.r0[:-1]
+    l1 = ra / r0a
+    dl1 = -l1 * dr0a / r0a
+    dz = zb - za
+    J2 = np.zeros(ra.shape + (4,))
+    if stretch == "paper":
+        l2 = dz / k.dz0
+        rel = dk.dz0 / k.dz0 * np.ones_like(ra)
+        J2[..., 1] = -1.0 / k.dz0
+        J2[..., 3] = 1.0 / k.dz0
+    else:
+        dr = rb - ra
+        m = np.sqrt(dr * dr + dz * dz)
+        l2 = m / k.L0
+        rel = dk.L0 / k.L0
+        J2[..., 2] = dr / m / k.L0
+        J2[..., 3] = dz / m / k.L0
+        J2[..., 0] = -J2[..., 2]
+        J2[..., 1] = -J2[..., 3]
+    dl2 = -l2 * rel
+    dJ2 = -J2 * rel[..., None]
+    if not (np.all(l1 > 0) and np.all(l2 > 0)):
+        raise ValueError("rubber tangent: the shape is outside the admissible set")
+    _, (w1, w2, w11, w12, w22) = _ogden_w(l1, l2, k.mu, k.alpha, 2)
+    _, (v1, v2) = _ogden_w(l1, l2, dk.mu, k.alpha, 1)  # W is linear in the moduli
+    dw1 = w11 * dl1 + w12 * dl2 + v1
+    dw2 = w12 * dl1 + w22 * dl2 + v2
+    a, da = k.area_t, dk.area_t
+    g = ((da * w2 + a * dw2)[..., None]) * J2 + (a * w2)[..., None] * dJ2
+    g[..., 0] += (da * w1 + a * dw1) / r0a - a * w1 * dr0a / (r0a * r0a)
+    return g
+
+
+def _bending_grad_tangent(P, k: _Constants, dk: ConstantsTangent):
+    """Tangent of the bending gradient over link vectors (..., Lk, 3) at fixed joints, along
+    c_bend, delta2 (through rho) and phi_end."""
+    d = np.diff(P, axis=-2)
+    dz = d[..., 2]
+    rho = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2 + k.delta2)
+    phi = np.arctan2(dz, rho)
+    s2 = rho * rho + dz * dz
+    ux, uy = d[..., 0] / rho, d[..., 1] / rho
+    phi_r = -dz / s2
+    phi_z = rho / s2
+
+    def dphi_of(ph, end):
+        ext = np.empty(ph.shape[:-1] + (ph.shape[-1] + 2,))
+        ext[..., 0] = end
+        ext[..., -1] = end
+        ext[..., 1:-1] = ph
+        dd = np.diff(ext, axis=-1)
+        return dd[..., :-1] - dd[..., 1:]
+
+    drho = dk.delta2 / (2.0 * rho)
+    dphi = phi_r * drho
+    curv = dphi_of(phi, k.phi_end)
+    gphi = 2.0 * k.c_bend * curv
+    dgphi = 2.0 * dk.c_bend * curv + 2.0 * k.c_bend * dphi_of(dphi, dk.phi_end)
+    grad_phi = np.stack([phi_r * ux, phi_r * uy, phi_z], -1)
+    f_rr = 2.0 * rho * dz / (s2 * s2)
+    f_rz = (dz * dz - rho * rho) / (s2 * s2)
+    dphi_r = f_rr * drho
+    dgrad = np.stack(
+        [dphi_r * ux - phi_r * ux * drho / rho, dphi_r * uy - phi_r * uy * drho / rho,
+         f_rz * drho], -1)
+    return dgphi[..., None] * grad_phi + gphi[..., None] * dgrad
+
+
+def gradient_tangent(
+    P: np.ndarray,
+    design: MuscleDesign,
+    p_mpa: float,
+    dp_mpa: float = 0.0,
+    dk: ConstantsTangent | None = None,
+) -> np.ndarray:
+    """Directional derivative of grad_P f (N, 3) at fixed joints P (N, 3), mm, along a change
+    ``dp_mpa`` of the pressure and ``dk`` of the energy constants (see :func:`constants_tangent`).
+
+    f = p V - E_rubber - N_fiber E_fiber: p enters linearly (through grad V), the moduli, t and
+    E I linearly, the geometry through the relaxed radii, slant lengths, link length, bending
+    regularisation and clamp angle. The rubber and bending parts are evaluated even where the
+    design switches them off (t = 0, E = 0), so that one-sided tangents at t = 0 are right.
+    """
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape != (design.n_joints, 3):
+        raise ValueError(f"P must have shape ({design.n_joints}, 3), got {P.shape}")
+    k = constants(design)
+    N = P.shape[0]
+    r = np.hypot(P[:, 0], P[:, 1])
+    z = P[:, 2]
+    ra, rb, za, zb = r[:-1], r[1:], z[:-1], z[1:]
+    gq = np.zeros((N - 1, 4))
+    if dp_mpa != 0.0:
+        gq += dp_mpa * _volume_link(ra, za, rb, zb, 1)[1]
+    if dk is not None and (np.any(dk.area_t) or design.has_rubber):
+        gq -= _rubber_grad_tangent(ra, za, rb, zb, k, dk, design.stretch)
+    bend = None
+    if (
+        dk is not None
+        and design.fiber_bending
+        and design.n_fibers > 0
+        and (k.c_bend != 0.0 or dk.c_bend != 0.0)
+    ):
+        bend = _bending_grad_tangent(P, k, dk)
+    g6, _ = _link_blocks_cartesian(P, r, gq, None)
+    g, _ = _assemble(N, (), g6, None, bend, None)
+    return g

@@ -1,0 +1,172 @@
+"""Design sensitivities (issue 13): exact (implicit function theorem) against the solver itself.
+
+    python benchmarks/bench_sensitivities.py                 # all sections
+    python benchmarks/bench_sensitivities.py --section check
+
+Sections
+  check       hpam_core.sensitivities against Richardson-extrapolated central differences of
+              the solver (one-sided on a bound: t = 0, alpha = 0), at free height (d eps) and
+              fixed height (d force_n at eps = 0.1, h_max moving with eps held; one design also
+              with the height held), on the three Table 1 designs and three others. Pass:
+              relative error <= 1e-6, or absolute <= 1e-9 of the answer per unit where the
+              derivative is zero. Steps: 1e-3 of the parameter's scale, widened (at most 30x)
+              where the answer would move by less than 1e-5 of itself. ``fd_spread`` is the
+              change of the differenced value when its step is divided by 3 (the differences'
+              own error).
+  identities  exact relations between the keys: Euler's theorem for the length scaling
+              (degree 3 in r, h_max, t, d: eps invariant, F ~ length^2) and the stiffness
+              scaling (degree 1 in p, Ogden moduli, E), t vs Ogden scale, E vs d.
+  cost        time of sensitivities() against one solve and against the differences, vs N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+from hpam_core import MuscleDesign, paper_design, preset, sensitivities, solve
+from hpam_core.sensitivity import (
+    DIFFERENCE_OPTIONS,
+    PARAMETERS,
+    REL_TOL,
+    ZERO_TOL,
+    agreement,
+    difference_sensitivities,
+    on_lower_bound,
+    parameter_scale,
+)
+
+P_KPA = 50.0
+EPS_FIXED = 0.1
+
+DESIGNS = {
+    "table1-a60": preset("table1-a60"),
+    "table1-a90": preset("table1-a90"),
+    "table1-a120": preset("table1-a120"),
+    "h/r=2 a60 t=0 no-bend": paper_design(2.0, 60.0, fiber_bending=False),
+    "table1 alpha=0": MuscleDesign(alpha_deg=0.0),
+    "r10 h30 a150 t=0.5": MuscleDesign(r_mm=10.0, h_max_mm=30.0, alpha_deg=150.0, t_mm=0.5),
+}
+
+
+def timed(fn, repeat=5):
+    ts, out = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts), out
+
+
+def check():
+    print("== check: exact sensitivities vs Richardson differences of the solver")
+    print(f"   p = {P_KPA:g} kPa; fixed height at eps = {EPS_FIXED}; solves with {DIFFERENCE_OPTIONS}")
+    runs = [(name, d, eps, "eps") for name, d in DESIGNS.items() for eps in (None, EPS_FIXED)]
+    runs.append(("table1-a60", DESIGNS["table1-a60"], EPS_FIXED, "h_mm"))
+    fails = total = 0
+    worst_rel = worst_zero = 0.0
+    summary = []
+    for name, d, eps, hold in runs:
+        res = solve(d, P_KPA, eps=eps, options=DIFFERENCE_OPTIONS)
+        if not res.success:
+            print(f"   {name}: base solve failed: {res.message}")
+            fails += 1
+            continue
+        exact = sensitivities(res, d, hold=hold)
+        fd = difference_sensitivities(res, d, hold=hold, expected=exact)
+        fd3 = difference_sensitivities(res, d, hold=hold, rel_step=1e-3 / 3, expected=exact)
+        value = res.eps if eps is None else res.force_n
+        what = "d eps" if eps is None else f"d force_n (hold {hold})"
+        print(f"\n   {name}, {'free height' if eps is None else 'fixed height'}: {what}; "
+              f"answer {value:.10g}")
+        print(f"   {'parameter':18s} {'unit':5s} {'exact':>18s} {'differenced':>18s} "
+              f"{'kind':9s} {'error':>8s} {'fd_spread':>9s}  ok")
+        n_bad = 0
+        for p in PARAMETERS:
+            sc = parameter_scale(d, P_KPA, p)
+            zero, err = agreement(exact[p], fd[p], value, sc)
+            spread = abs(fd[p] - fd3[p]) / (abs(value) if zero else max(abs(fd[p]), 1e-300))
+            ok = err <= (ZERO_TOL if zero else REL_TOL)
+            kind = ("zero" if zero else "rel") + (",1side" if on_lower_bound(d, P_KPA, p) else "")
+            unit = PARAMETERS[p].split()[0]
+            print(f"   {p:18s} {unit:5s} {exact[p]: .11e} {fd[p]: .11e} {kind:9s} {err:8.1e} "
+                  f"{spread:9.1e}  {'yes' if ok else 'NO'}")
+            total += 1
+            n_bad += not ok
+            if zero:
+                worst_zero = max(worst_zero, err)
+            else:
+                worst_rel = max(worst_rel, err)
+        fails += n_bad
+        summary.append((name, "free" if eps is None else f"fixed/{hold}", n_bad))
+    print(f"\n   summary: {total} derivatives, {fails} outside tolerance; worst relative error "
+          f"{worst_rel:.1e} (tol {REL_TOL:g}), worst zero-derivative error {worst_zero:.1e} of "
+          f"the answer (tol {ZERO_TOL:g})")
+    return fails
+
+
+def identities():
+    print("\n== identities (exact relations; relative residuals), solves with DIFFERENCE_OPTIONS")
+    print(f"   {'design':24s} {'height':6s} {'length':>9s} {'stiffness':>9s} {'t~ogden':>9s} "
+          f"{'E~d^4':>9s}")
+    for name, d in DESIGNS.items():
+        for eps in (None, EPS_FIXED):
+            res = solve(d, P_KPA, eps=eps, options=DIFFERENCE_OPTIONS)
+            s = sensitivities(res, d)
+            lt = [d.r_mm * s["r_mm"], d.h_max_mm * s["h_max_mm"], d.t_mm * s["t_mm"],
+                  d.fiber_diameter_mm * s["fiber_diameter_mm"]]
+            st = [P_KPA * s["p_kpa"], s["ogden_scale"], d.fiber_modulus_mpa * s["fiber_modulus_mpa"]]
+            big_l = max(abs(v) for v in lt)
+            big_s = max(max(abs(v) for v in st), 1e-300)
+            if eps is None:  # eps invariant under both scalings
+                r_len = abs(sum(lt)) / big_l
+                r_st = abs(sum(st)) / big_s
+            else:  # F ~ length^2 (at fixed eps), F ~ stiffness^1
+                r_len = abs(sum(lt) - 2.0 * res.force_n) / abs(res.force_n)
+                r_st = abs(sum(st) - res.force_n) / abs(res.force_n)
+            r_t = abs(s["ogden_scale"] - d.t_mm * s["t_mm"]) / max(abs(s["ogden_scale"]), 1e-300)
+            a, b = d.fiber_diameter_mm * s["fiber_diameter_mm"], 4 * d.fiber_modulus_mpa * s[
+                "fiber_modulus_mpa"]
+            r_e = abs(a - b) / max(abs(a), 1e-300)
+            print(f"   {name:24s} {'free' if eps is None else 'fixed':6s} {r_len:9.1e} "
+                  f"{r_st:9.1e} {r_t:9.1e} {r_e:9.1e}")
+
+
+def cost():
+    print("\n== cost: sensitivities() vs one solve (default options) and vs the differences")
+    print(f"   {'design':14s} {'N':>4s} {'height':6s} {'solve ms':>9s} {'sens ms':>8s} "
+          f"{'sens/solve':>10s} {'diff ms':>8s} {'diff/sens':>9s}")
+    base = preset("table1-a60")
+    for N in (30, 61, 121, 241):
+        d = base.with_(n_joints=N)
+        for eps in (None, EPS_FIXED):
+            t_solve, res = timed(lambda d=d, eps=eps: solve(d, P_KPA, eps=eps), 3)
+            t_sens, _ = timed(lambda d=d, res=res: sensitivities(res, d), 3)
+            t_diff = float("nan")
+            if N <= 61:
+                t_diff, _ = timed(lambda d=d, res=res: difference_sensitivities(res, d), 1)
+            print(f"   {'table1-a60':14s} {N:4d} {'free' if eps is None else 'fixed':6s} "
+                  f"{1e3 * t_solve:9.2f} {1e3 * t_sens:8.2f} {t_sens / t_solve:10.2f} "
+                  f"{1e3 * t_diff:8.1f} {t_diff / t_sens:9.0f}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--section", choices=("check", "identities", "cost"), default=None)
+    args = ap.parse_args()
+    print(f"load average: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
+    fails = 0
+    if args.section in (None, "check"):
+        fails = check()
+    if args.section in (None, "identities"):
+        identities()
+    if args.section in (None, "cost"):
+        cost()
+    if fails:
+        raise SystemExit(f"{fails} derivatives outside tolerance")
+
+
+if __name__ == "__main__":
+    main()
