@@ -1,0 +1,118 @@
+"""Design-space maps (issue 14): designs per second by engine, and a large map's wall time.
+
+Run: .venv/bin/python benchmarks/bench_maps.py [--n 240] [--n-large 10000] [--skip-large]
+
+Designs: a Latin-hypercube sample over h/r in [1, 5], alpha in [0, 150] deg, t in [0, 1.5] mm,
+fiber count in [20, 100], fiber diameter in [0.05, 0.1] mm and r in [10, 30] mm (the Table 1
+design otherwise, N = 30), each evaluated at 20 and 50 kPa: eps_max and F at eps = 0.02, 0.05,
+0.10, 0.15 (the default MapSpec). No cache, so every design is solved.
+
+Engines, in one run on the same designs: serial (this process), a process pool of 2, Dask
+LocalCluster with 1 and with 2 worker processes. Workers are started and warmed up (imports,
+first solves) before the clock starts; their start-up time is printed separately. The engines
+run in turn ``--repeat`` times and the best time of each counts. The ratio
+Dask 2 workers / 1 worker is the scaling on this 2-core machine (other processes share it:
+the load average is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
+
+from hpam_core import preset  # noqa: E402
+from hpam_core.commands import format_table  # noqa: E402
+from hpam_core.executors import open_executor  # noqa: E402
+from hpam_core.maps import MapSpec, build_map, sample  # noqa: E402
+
+RANGES = {"h_over_r": (1.0, 5.0), "alpha_deg": (0.0, 150.0), "t_mm": (0.0, 1.5),
+          "n_fibers": (20, 100), "fiber_diameter_mm": (0.05, 0.1), "r_mm": (10.0, 30.0)}
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+ENGINES = (("serial", "serial", 1), ("process pool x2", "process", 2),
+           ("Dask LocalCluster x1", "dask", 1), ("Dask LocalCluster x2", "dask", 2))
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=240, help="designs per engine")
+    ap.add_argument("--n-large", type=int, default=10000, help="designs of the large map")
+    ap.add_argument("--skip-large", action="store_true", help="skip the large map")
+    ap.add_argument("--batch", type=int, default=4, help="designs per task")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeat", type=int, default=3, help="interleaved runs; the best counts")
+    args = ap.parse_args()
+
+    spec = MapSpec()
+    base = preset("table1-a60")
+    designs = sample(base, RANGES, args.n, seed=args.seed)
+    print(f"{args.n} designs (LHS over {', '.join(RANGES)}), N = {base.n_joints}, "
+          f"p = {list(spec.p_kpa)} kPa, F at eps = {list(spec.eps)}; batch {args.batch}")
+    print(f"load average before: {load()}")
+    rows, maps = [], {}
+    with contextlib.ExitStack() as stack:
+        executors = {}
+        for name, engine, workers in ENGINES:
+            t0 = time.perf_counter()
+            ex = stack.enter_context(open_executor(engine, workers=workers))
+            build_map(designs[:2 * workers], spec, executor=ex, cache_dir=False)  # warm-up
+            executors[name] = (ex, time.perf_counter() - t0)
+        best = {name: float("inf") for name in executors}
+        for rep in range(args.repeat):  # interleaved, best of: the others' load comes and goes
+            for name, (ex, _) in executors.items():
+                t1 = time.perf_counter()
+                maps[name] = build_map(designs, spec, executor=ex, cache_dir=False,
+                                       batch=args.batch)
+                dt = time.perf_counter() - t1
+                best[name] = min(best[name], dt)
+                print(f"  run {rep + 1} {name}: {dt:.2f} s (load {load()})", flush=True)
+    for name, (ex, t_start) in executors.items():
+        m, dt = maps[name], best[name]
+        failed = int((~m.columns["ok"]).sum())
+        rows.append([name, dt, args.n / dt, m.meta["solves"] / dt, t_start, failed])
+    base_rate = rows[0][2]
+    for r in rows:
+        r.insert(3, r[2] / base_rate)
+    print(format_table(["engine", "seconds", "designs/s", "x serial", "solves/s", "start s",
+                        "failed rows"], rows))
+    same = all(m.equals(maps["serial"]) for m in maps.values())
+    d1, d2 = rows[2][2], rows[3][2]
+    print(f"Dask 2 workers / 1 worker: {d2 / d1:.2f}x (target >= 1.8); all engines' maps "
+          f"identical: {same}")
+    print(f"load average after: {load()}")
+
+    if not args.skip_large:
+        big = sample(base, RANGES, args.n_large, seed=args.seed + 1)
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            m = build_map(big, spec, engine="auto", workers=2, cache_dir=tmp, batch=args.batch)
+            dt = time.perf_counter() - t0
+            path = m.save(os.path.join(tmp, "big.parquet"))
+            size = path.stat().st_size / 1e6
+            t1 = time.perf_counter()
+            again = build_map(big, spec, engine="auto", workers=2, cache_dir=tmp)
+            dt_again = time.perf_counter() - t1
+        failed = int((~m.columns["ok"]).sum())
+        print(format_table(
+            ["designs", "engine", "wall s", "designs/s", "rows", "failed rows", "parquet MB",
+             "repeat s"],
+            [[args.n_large, f"{m.meta['engine']} x{m.meta['workers']}", dt, args.n_large / dt,
+              len(m), failed, size, dt_again]]))
+        print(f"repeat evaluated {again.meta['evaluated']} designs (all from the cache); "
+              f"load average after: {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
