@@ -103,10 +103,10 @@ def open_executor(
                         f"scheduler must be an address like tcp://host:8786, got {scheduler!r}")
                 client = stack.enter_context(Client(scheduler, timeout="20s"))
                 n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
-            else:
+            else:  # scheduler and its HTTP endpoint on loopback, random ports
                 cluster = stack.enter_context(LocalCluster(
                     n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address=None, silence_logs=40))
+                    dashboard_address="127.0.0.1:0", silence_logs=40))
                 client = stack.enter_context(Client(cluster))
             ex = client.get_executor(pure=False)
         ex.engine = kind

@@ -181,7 +181,7 @@ def test_serial_process_pool_and_dask_maps_are_identical():
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
-                      dashboard_address=None, silence_logs=40) as cluster:
+                      dashboard_address="127.0.0.1:0", silence_logs=40) as cluster:
         remote = build_map(ds, SPEC, scheduler=cluster.scheduler_address, cache_dir=False)
     assert remote.meta["workers"] == 2 and remote.equals(ref)
 
