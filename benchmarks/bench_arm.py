@@ -9,25 +9,18 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import _robot_bench
 
 from hpam_core import preset
 from hpam_core.table import get_table
 from hpam_robot.analysis.stress import random_pressure_run
 from hpam_robot.robots.arm import ARM_TIMESTEP_S, Arm, ArmConfig, arm_curves
-
-
-def random_run(arm: Arm, n_steps: int, rng: np.random.Generator, control_steps: int,
-               bang_bang: bool = False) -> dict:
-    r = random_pressure_run(arm.bank, n_steps, rng, control_steps=control_steps,
-                            bang_bang=bang_bang, step=arm.step)
-    return vars(r)
 
 
 def bending_table(cv) -> None:
@@ -76,45 +69,13 @@ def bending_table(cv) -> None:
 def steps_per_second(cv, quick: bool) -> None:
     print("\n== Steps/s: actuator layer (mj_step1 + bank + mj_step2) vs bare mj_step, same model")
     arm = Arm(ArmConfig(), curves=cv)
-    m, d = arm.model, arm.data
     arm.set_pressures(np.tile([30.0, 10.0, 20.0], arm.n_segments))
     arm.step(3000)
-    best_c = np.inf
-    n = 2000 if quick else 5000
-    best_bank, best_bare, best_split = np.inf, np.inf, np.inf
-    s1, s2 = mujoco.mj_step1, mujoco.mj_step2
-    for _ in range(5):
-        t0 = time.perf_counter()
-        arm.bank.step(n)
-        best_bank = min(best_bank, (time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-        best_bare = min(best_bare, (time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            s1(m, d)
-            s2(m, d)
-        best_split = min(best_split, (time.perf_counter() - t0) / n)
-        if arm.compiled:
-            t0 = time.perf_counter()
-            arm.step(n)
-            best_c = min(best_c, (time.perf_counter() - t0) / n)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        arm.bank._lookup()
-    look = (time.perf_counter() - t0) / n
-    print(f"{'':30}{'us/step':>9} {'steps/s':>10}")
-    print(f"{'bare mj_step':30}{best_bare * 1e6:9.1f} {1 / best_bare:10.0f}")
-    print(f"{'mj_step1 + mj_step2 only':30}{best_split * 1e6:9.1f} {1 / best_split:10.0f}")
-    print(f"{'with numpy layer (bank.step)':30}{best_bank * 1e6:9.1f} {1 / best_bank:10.0f}")
-    print(f"{'  (numpy lookup + ctrl write)':30}{look * 1e6:9.1f}")
-    if arm.compiled:
-        print(f"{'with compiled layer (Arm.step)':30}{best_c * 1e6:9.1f} {1 / best_c:10.0f}")
-    print(f"ratio (with layer / bare steps per second): numpy {best_bare / best_bank:.2f}, "
-          + (f"compiled (the Arm default) {best_bare / best_c:.2f}" if arm.compiled else
-             "compiled: unavailable (no C compiler)")
-          + f"  (target >= 0.6); nv {m.nv}, ntendon {m.ntendon}, nefc {d.nefc}")
+    _robot_bench.steps_per_second(
+        arm, 2000 if quick else 5000,
+        robot_step_label="with compiled layer (Arm.step)" if arm.compiled else None)
+    if not arm.compiled:
+        print("compiled layer: unavailable (no C compiler)")
 
 
 def timestep_check(cv, quick: bool) -> None:
@@ -125,9 +86,10 @@ def timestep_check(cv, quick: bool) -> None:
         rs = []
         for bb in (False, True):
             arm = Arm(ArmConfig(timestep_s=dt), curves=cv)
-            rs.append(random_run(arm, int((0.5 if quick else 1.0) / dt),
-                                 np.random.default_rng(7), max(1, round(0.01 / dt)),
-                                 bang_bang=bb))
+            rs.append(vars(random_pressure_run(arm, int((0.5 if quick else 1.0) / dt),
+                                               np.random.default_rng(7),
+                                               control_steps=max(1, round(0.01 / dt)),
+                                               bang_bang=bb)))
         ok = [r["finite"] and r["warnings"] == 0 and r["stretch"] < 0.005 for r in rs]
         print(f"{dt:9.1e} {ok[0]!s:>11} {ok[1]!s:>13} {max(r['stretch'] for r in rs):12.2e} "
               f"{max(r['ke'] for r in rs):11.3e}")
@@ -138,13 +100,7 @@ def long_stability(cv, quick: bool) -> None:
     n = 20_000 if quick else 100_000
     print(f"\n== Stability: {n:.0e} physics steps of random pressures (new command every 10 ms),"
           " default timestep, valve tau 0.05 s")
-    for name, kw in (("uniform", {}), ("bang-bang", {"bang_bang": True})):
-        arm = Arm(ArmConfig(), curves=cv)
-        r = random_run(arm, n, np.random.default_rng(2024), 100, **kw)
-        print(f"{name:10} finite {r['finite']}, MuJoCo warnings {r['warnings']}, max stretch past "
-              f"h_max {r['stretch']:.2e} (limit 5e-3), max kinetic energy {r['ke']:.3e} J, "
-              f"max |total energy| {r['energy']:.3e} J (bound: one full stroke of every muscle "
-              f"{arm.energy_bound_j():.3f} J), {r['seconds']:.1f} s wall")
+    _robot_bench.long_stability(lambda: Arm(ArmConfig(), curves=cv), n)
 
 
 def main() -> None:

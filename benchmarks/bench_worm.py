@@ -12,10 +12,11 @@ import sys
 import time
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import _robot_bench
 
 from hpam_core import preset
 from hpam_core.table import get_table
@@ -28,7 +29,7 @@ from hpam_robot.robots.worm import DEFAULT_TIMESTEP_S, Worm, WormConfig, wall_fo
 
 def random_run(worm: Worm, n_steps: int, rng: np.random.Generator, control_steps: int,
                bang_bang: bool = False) -> dict:
-    return vars(random_pressure_run(worm.bank, n_steps, rng, control_steps=control_steps,
+    return vars(random_pressure_run(worm, n_steps, rng, control_steps=control_steps,
                                     bang_bang=bang_bang))
 
 
@@ -86,31 +87,10 @@ def timestep_study(table, quick: bool) -> None:
 
 def steps_per_second(table, quick: bool) -> None:
     print("\n== Steps/s: actuator layer (mj_step1 + bank + mj_step2) vs bare mj_step, same model")
-    cv = worm_curves(table, WormConfig())
-    w = Worm(WormConfig(), curves=cv)
-    m, d = w.model, w.data
-    w.bank.set_command(np.array([0, 50, 50, 0, 0, 50.0]))
-    w.bank.step(3000)  # a state with pads on the wall (contacts active)
-    n = 2000 if quick else 5000
-    best_bank, best_bare = np.inf, np.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        w.bank.step(n)
-        best_bank = min(best_bank, (time.perf_counter() - t0) / n)
-        t0 = time.perf_counter()
-        for _ in range(n):
-            mujoco.mj_step(m, d)
-        best_bare = min(best_bare, (time.perf_counter() - t0) / n)
-    t0 = time.perf_counter()
-    for _ in range(n):
-        w.bank._lookup()
-    look = (time.perf_counter() - t0) / n
-    print(f"{'':28}{'us/step':>9} {'steps/s':>10}")
-    print(f"{'bare mj_step':28}{best_bare * 1e6:9.1f} {1 / best_bare:10.0f}")
-    print(f"{'with actuator layer':28}{best_bank * 1e6:9.1f} {1 / best_bank:10.0f}")
-    print(f"{'  (lookup + ctrl write)':28}{look * 1e6:9.1f}")
-    print(f"ratio (with layer / bare steps per second): {best_bare / best_bank:.2f}  (target >= 0.6)"
-          f"; ncon {d.ncon}, nefc {d.nefc}, nv {m.nv}")
+    w = Worm(WormConfig(), curves=worm_curves(table, WormConfig()))
+    w.set_pressures(np.array([0, 50, 50, 0, 0, 50.0]))
+    w.step(3000)  # a state with pads on the wall (contacts active)
+    _robot_bench.steps_per_second(w, 2000 if quick else 5000)
 
 
 def gait_table(table, quick: bool) -> None:
@@ -166,13 +146,7 @@ def long_stability(table, quick: bool) -> None:
     print(f"\n== Stability: {n:.0e} physics steps of random pressures (new uniform command "
           "every 10 ms), default timestep")
     cv = worm_curves(table, WormConfig())
-    for name, kw in (("uniform", {}), ("bang-bang", {"bang_bang": True})):
-        w = Worm(WormConfig(), curves=cv)
-        r = random_run(w, n, np.random.default_rng(2024), 100, **kw)
-        print(f"{name:10} finite {r['finite']}, MuJoCo warnings {r['warnings']}, max stretch past "
-              f"h_max {r['stretch']:.2e} (limit 5e-3), max kinetic energy {r['ke']:.3e} J "
-              f"(bound: one full stroke of every muscle {w.bank.work_bound_j():.3f} J), "
-              f"{r['seconds']:.1f} s wall")
+    _robot_bench.long_stability(lambda: Worm(WormConfig(), curves=cv), n)
 
 
 def main() -> None:

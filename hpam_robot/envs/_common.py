@@ -18,22 +18,25 @@ import numpy as np
 from hpam_core import MuscleDesign, preset
 
 from .._validate import check_int, check_number  # noqa: F401 (re-exported)
+from ..actuation.bank import ForceLookup
 
 _LOCK = threading.Lock()
 _TABLES: dict[tuple, object] = {}
 _CURVES: dict[tuple, object] = {}
 
 
-def resolve_design(design) -> MuscleDesign:
-    """A :class:`MuscleDesign` from a design or the name of a preset."""
-    if isinstance(design, MuscleDesign):
+def resolve_design(design):
+    """The muscle of an env: a :class:`MuscleDesign`, a force lookup (returned as they are) or
+    the name of a preset (its design)."""
+    if isinstance(design, (MuscleDesign, ForceLookup)):
         return design
     if isinstance(design, str):
         try:
             return preset(design)
         except (KeyError, ValueError) as exc:
             raise ValueError(f"design: unknown preset {design!r} ({exc})") from None
-    raise ValueError(f"design must be a preset name or a MuscleDesign, got {type(design).__name__}")
+    raise ValueError(f"design must be a preset name, a MuscleDesign or a force lookup, got "
+                     f"{type(design).__name__}")
 
 
 def _table_key(design: MuscleDesign, resolution: Mapping | None) -> tuple:

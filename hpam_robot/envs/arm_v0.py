@@ -4,15 +4,15 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..actuation.bank import CurveResolution
-from ..robots.arm import Arm, ArmConfig, arm_curves
+from ..robots.arm import Arm, ArmConfig
 from . import _common
+from .base import MuscleEnv
 
 DEFAULT_CONTROL_PERIOD_S = 0.02
 TARGET_SAMPLINGS = ("reachable", "fixed")
@@ -20,7 +20,7 @@ TERMINATION_REASONS = ("nonfinite_state", "mujoco_warning", "muscle_speed", "mus
                        "plate_position")
 
 
-class ArmEnv(gym.Env):
+class ArmEnv(MuscleEnv):
     r"""A soft arm of ``n`` segments (three h-PAMs each) hanging from a fixed base; the goal is to
     put its tip on a target.
 
@@ -123,7 +123,7 @@ class ArmEnv(gym.Env):
 
     | Argument               | Default       | Meaning |
     |------------------------|---------------|---------|
-    | design                 | "table1-a60"  | muscle design: preset name or ``hpam_core.MuscleDesign`` |
+    | design                 | "table1-a60"  | muscle: preset name, ``hpam_core.MuscleDesign`` or a force lookup with its geometry (:mod:`hpam_robot.robots.base`) |
     | n_segments             | 4             | segments n, in [1, 16] |
     | arm_config             | None          | an :class:`ArmConfig` for every other model parameter; the arguments above override its fields |
     | timestep_s             | 1e-4          | physics timestep (s) |
@@ -164,7 +164,10 @@ class ArmEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
+    robot_class = Arm
+    config_arg = "arm_config"
+    default_control_period_s = DEFAULT_CONTROL_PERIOD_S
+    reset_option_keys = ("target_m",)
 
     def __init__(
         self,
@@ -191,30 +194,23 @@ class ArmEnv(gym.Env):
         width: int = 640,
         height: int = 480,
     ) -> None:
-        if arm_config is not None and not isinstance(arm_config, ArmConfig):
-            raise ValueError(
-                f"arm_config must be an ArmConfig or None, got {arm_config!r}")
-        base = arm_config or ArmConfig()
-        d = _common.resolve_design(design)
-        changes: dict = {"design": d}
+        changes: dict = {}
         if n_segments is not None:
             changes["n_segments"] = _common.check_int("n_segments", n_segments, 1, 16)
         if timestep_s is not None:
             changes["timestep_s"] = timestep_s
-        config = base.with_(**changes)
-        self.width, self.height = _common.check_render_args(
-            render_mode, self.metadata["render_modes"], width, height)
-        self.frame_skip, self.dt, self.max_episode_steps = _common.episode_timing(
-            control_period_s, frame_skip, config.timestep_s, max_episode_seconds,
-            DEFAULT_CONTROL_PERIOD_S)
-        valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
+        super().__init__(
+            design=design, config=arm_config, changes=changes,
+            control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
+            table_resolution=table_resolution, curve_resolution=curve_resolution,
+            max_episode_seconds=max_episode_seconds, pressure_cost_weight=pressure_cost_weight,
+            render_mode=render_mode, width=width, height=height)
+        config = self.config
         self.distance_reward_weight = _common.check_number(
             "distance_reward_weight", distance_reward_weight, 0.0, 1e6)
         self.success_radius_m = _common.check_number("success_radius_m", success_radius_m, 0.0,
                                                      1.0, lo_open=True)
         self.success_bonus = _common.check_number("success_bonus", success_bonus, 0.0, 1e6)
-        self.pressure_cost_weight = _common.check_number(
-            "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
         self.reset_noise = _common.check_number("reset_noise", reset_noise, 0.0, 0.5)
         self.max_muscle_speed_m_s = _common.check_number(
             "max_muscle_speed_m_s", max_muscle_speed_m_s, 0.0, 1e3, lo_open=True)
@@ -230,23 +226,12 @@ class ArmEnv(gym.Env):
             self.fixed_target = self._check_target(target_m, "target_m")
         elif target_sampling == "fixed":
             raise ValueError("target_m (3,) m is required when target_sampling = 'fixed'")
-        if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
-            raise ValueError(f"curve_resolution must be a CurveResolution or None, got "
-                             f"{curve_resolution!r}")
-        cres = curve_resolution or CurveResolution()
-
-        # --- physics (table and curves from the process-wide cache) ----------------------------
-        table = _common.shared_table(d, table_resolution)
-        tkey = _common._table_key(d, table_resolution)
-        curves = _common.shared_curves("arm", cres, tkey, lambda: arm_curves(table, config, cres))
-        self.config = config
-        self.arm = Arm(config, curves=curves, valve_tau_s=valve_tau_s)
-        self.model, self.data, self.bank = self.arm.model, self.arm.data, self.arm.bank
+        self._build_robot()
         self.n = n = config.n_segments
         self.n_muscles = m = config.n_muscles
-        self.p_kpa_max = float(curves.p_kpa_max)
         self._h = config.h_max_m
-        self._plates = self.arm.plate_body_ids[1:]
+        self._plates = self.robot.plate_body_ids[1:]
+        self._tip = self.robot.tip_site_id
         self._settle_steps = max(1, round(self.target_settle_s / config.timestep_s))
 
         # --- spaces ---------------------------------------------------------------------------
@@ -259,17 +244,17 @@ class ArmEnv(gym.Env):
                                np.full(3 * n, R), np.full(4 * n, 1.0), np.full(6, R),
                                np.full(3, 2 * R)])
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
-
-        self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
-        L = config.length_m
-        self._renderer = _common.OffscreenRenderer(
-            self.model, self.width, self.height, distance=2.2 * L + 0.1, azimuth=60.0,
-            elevation=8.0)
-        self._steps = 0
         self._target = np.zeros(3) if self.fixed_target is None else self.fixed_target.copy()
-        self._command = np.zeros(m)
         self._target_fallback = False
+
+    def _camera(self) -> tuple[float, float, float]:
+        return 2.2 * self.config.length_m + 0.1, 60.0, 8.0
+
+    def _lookat(self) -> NDArray:
+        return np.array([0.0, 0.0, -0.6 * self.config.length_m])
+
+    def _markers(self) -> list:
+        return [(self._target, 0.004, (0.1, 0.9, 0.2, 1.0))]
 
     @property
     def target_m(self) -> NDArray:
@@ -287,7 +272,7 @@ class ArmEnv(gym.Env):
     def _obs(self) -> NDArray:
         d = self.data
         ids = self.bank.tendon_ids
-        tip = d.site_xpos[self.arm.tip_site_id]
+        tip = d.site_xpos[self._tip]
         return np.concatenate([
             1.0 - d.ten_length[ids] / self._h,
             -d.ten_velocity[ids] / self._h,
@@ -299,108 +284,66 @@ class ArmEnv(gym.Env):
             self._target - tip,
         ])
 
-    def _failure(self) -> str:
+    def _observe(self) -> None:
+        mujoco.mj_forward(self.model, self.data)  # kinematics of the state reached (no lag)
+
+    def _robot_failure(self) -> str:
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return "nonfinite_state"
-        if any(d.warning[i].number for i in range(len(d.warning))):
-            return "mujoco_warning"
         ids = self.bank.tendon_ids
         if np.abs(d.ten_velocity[ids]).max() > self.max_muscle_speed_m_s:
             return "muscle_speed"
-        eps = 1.0 - d.ten_length[ids] / self._h
-        if eps.min() < -0.05 or eps.max() > 0.95:
+        if self._muscle_length_failed(1.0 - d.ten_length[ids] / self._h):
             return "muscle_length"
         if (np.linalg.norm(d.xpos[self._plates], axis=1).max() > self.reach_m
-                or np.linalg.norm(d.site_xpos[self.arm.tip_site_id]) > self.reach_m):
+                or np.linalg.norm(d.site_xpos[self._tip]) > self.reach_m):
             return "plate_position"
         return ""
 
     def _distance(self) -> float:
-        return float(np.linalg.norm(self.data.site_xpos[self.arm.tip_site_id] - self._target))
+        return float(np.linalg.norm(self.data.site_xpos[self._tip] - self._target))
 
-    def _info(self, dist: float, r_d: float, r_s: float, r_p: float, reason: str) -> dict:
-        return {
-            "time_s": float(self.data.time),
-            "distance_m": dist,
-            "is_success": bool(dist < self.success_radius_m),
-            "reward_distance": r_d,
-            "reward_success": r_s,
-            "reward_pressure": r_p,
-            "command_kpa": self._command.copy(),
-            "target_m": self._target.copy(),
-            "termination_reason": reason,
-        }
+    def _arm_info(self, dist: float, r_d: float, r_s: float, r_p: float, reason: str) -> dict:
+        return self._info(reason, distance_m=dist, is_success=bool(dist < self.success_radius_m),
+                          reward_distance=r_d, reward_success=r_s, reward_pressure=r_p,
+                          target_m=self._target.copy())
 
     def _sample_target(self) -> NDArray:
         rng = self.np_random
         p = self.p_kpa_max * rng.uniform(0.0, 1.0, self.n_muscles)
         p *= rng.random(self.n_muscles) < 0.5
-        self.arm.reset()
-        self.arm.set_pressures(p)
-        self.arm.step(self._settle_steps)
+        arm = self.robot
+        arm.reset()
+        arm.set_pressures(p)
+        arm.step(self._settle_steps)
         mujoco.mj_kinematics(self.model, self.data)
-        tip = self.data.site_xpos[self.arm.tip_site_id].copy()
+        tip = self.data.site_xpos[self._tip].copy()
         if not (np.all(np.isfinite(tip)) and np.linalg.norm(tip) <= self.reach_m):
             # the settling run was unstable (timestep too large): fall back to the relaxed tip
             self._target_fallback = True
             return np.array([0.0, 0.0, -self.config.length_m])
         return tip
 
-    # ---- Gymnasium API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def _reset_robot(self, options: dict):
         self._target_fallback = False
-        options = options or {}
-        unknown = set(options) - {"target_m"}
-        if unknown:
-            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: target_m")
         if "target_m" in options:
             self._target = self._check_target(options["target_m"], "options['target_m']")
         elif self.target_sampling == "fixed":
             self._target = self.fixed_target.copy()
         else:
             self._target = self._sample_target()
-        self.arm.reset(self.reset_noise, rng=self.np_random)  # ends with mj_forward
-        self._steps = 0
-        self._command[:] = 0.0
-        info = self._info(self._distance(), 0.0, 0.0, 0.0, "")
+        self.robot.reset(self.reset_noise, rng=self.np_random)  # ends with mj_forward
+        info = self._arm_info(self._distance(), 0.0, 0.0, 0.0, "")
         info["target_fallback"] = self._target_fallback
         return self._obs(), info
 
-    def step(self, action):
-        cmd = _common.action_to_kpa(action, self.n_muscles, self.p_kpa_max)
-        self._command[:] = cmd
-        self.bank.set_command(cmd)
-        self.arm.step(self.frame_skip)  # the compiled loop when available
-        mujoco.mj_forward(self.model, self.data)  # kinematics of the state reached (no lag)
-        self._steps += 1
-        reason = self._failure()
+    def _outcome(self, cmd: NDArray, reason: str):
         dist = self._distance()
         if not np.isfinite(dist):
             dist = 2.0 * self.reach_m
         r_d = -self.distance_reward_weight * dist
         r_s = self.success_bonus if dist < self.success_radius_m else 0.0
-        r_p = -self.pressure_cost_weight * self.dt * float(np.sum((cmd / self.p_kpa_max) ** 2))
-        obs = self._obs()
-        if reason:
-            obs = np.clip(np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0),
-                          self.observation_space.low, self.observation_space.high)
-        terminated = bool(reason)
-        truncated = not terminated and self._steps >= self.max_episode_steps
-        info = self._info(dist, r_d, r_s, r_p, reason)
-        return obs, r_d + r_s + r_p, terminated, truncated, info
-
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
-            return None
-        L = self.config.length_m
-        return self._renderer.render(self.data, [0.0, 0.0, -0.6 * L],
-                                     markers=[(self._target, 0.004, (0.1, 0.9, 0.2, 1.0))])
-
-    def close(self) -> None:
-        self._renderer.close()
+        r_p = self._pressure_reward(cmd)
+        return self._obs(), r_d + r_s + r_p, self._arm_info(dist, r_d, r_s, r_p, reason)
 
 
 __all__ = ["DEFAULT_CONTROL_PERIOD_S", "TARGET_SAMPLINGS", "TERMINATION_REASONS", "ArmEnv"]

@@ -4,21 +4,21 @@ from __future__ import annotations
 
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..actuation.bank import CurveResolution
-from ..robots.worm import Worm, WormConfig, worm_curves
+from ..robots.worm import Worm, WormConfig
 from . import _common
+from .base import MuscleEnv
 
 DEFAULT_CONTROL_PERIOD_S = 0.02
 TERMINATION_REASONS = ("nonfinite_state", "mujoco_warning", "lid_speed", "muscle_length",
                        "left_pipe")
 
 
-class WormEnv(gym.Env):
+class WormEnv(MuscleEnv):
     r"""A worm of ``n`` h-PAMs in series inside a straight pipe; the goal is to crawl forward.
 
     ## Description
@@ -120,7 +120,7 @@ class WormEnv(gym.Env):
 
     | Argument                 | Default        | Meaning |
     |--------------------------|----------------|---------|
-    | design                   | "table1-a60"   | muscle design: preset name or ``hpam_core.MuscleDesign`` |
+    | design                   | "table1-a60"   | muscle: preset name, ``hpam_core.MuscleDesign`` or a force lookup with its geometry (:mod:`hpam_robot.robots.base`) |
     | n_segments               | 6              | number of muscles n, in [1, 32] |
     | pipe_radius_m            | 0.030          | inner radius of the pipe (m), in (r, r + h_max / 2] |
     | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
@@ -163,7 +163,9 @@ class WormEnv(gym.Env):
     - v0: initial version.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 50}  # noqa: RUF012 (gym API)
+    robot_class = Worm
+    config_arg = "worm_config"
+    default_control_period_s = DEFAULT_CONTROL_PERIOD_S
 
     def __init__(
         self,
@@ -190,12 +192,7 @@ class WormEnv(gym.Env):
         width: int = 640,
         height: int = 480,
     ) -> None:
-        if worm_config is not None and not isinstance(worm_config, WormConfig):
-            raise ValueError(
-                f"worm_config must be a WormConfig or None, got {worm_config!r}")
-        base = worm_config or WormConfig()
-        d = _common.resolve_design(design)
-        changes = {"design": d}
+        changes = {}
         if n_segments is not None:
             changes["n_muscles"] = _common.check_int("n_segments", n_segments, 1, 32)
         for name, value in (("pipe_radius_m", pipe_radius_m), ("friction", friction),
@@ -203,17 +200,15 @@ class WormEnv(gym.Env):
                             ("timestep_s", timestep_s)):
             if value is not None:
                 changes[name] = value
-        config = base.with_(**changes)  # WormConfig validates (ValueError names the field)
-        self.width, self.height = _common.check_render_args(
-            render_mode, self.metadata["render_modes"], width, height)
-        self.frame_skip, self.dt, self.max_episode_steps = _common.episode_timing(
-            control_period_s, frame_skip, config.timestep_s, max_episode_seconds,
-            DEFAULT_CONTROL_PERIOD_S)
-        valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
+        super().__init__(
+            design=design, config=worm_config, changes=changes,
+            control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
+            table_resolution=table_resolution, curve_resolution=curve_resolution,
+            max_episode_seconds=max_episode_seconds, pressure_cost_weight=pressure_cost_weight,
+            render_mode=render_mode, width=width, height=height)
+        config = self.config
         self.forward_reward_weight = _common.check_number(
             "forward_reward_weight", forward_reward_weight, 0.0, 1e6)
-        self.pressure_cost_weight = _common.check_number(
-            "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
         self.reset_noise_m = _common.check_number("reset_noise_m", reset_noise_m, 0.0,
                                                   0.2 * config.h_max_m)
         self.max_lid_speed_m_s = _common.check_number("max_lid_speed_m_s", max_lid_speed_m_s,
@@ -223,25 +218,9 @@ class WormEnv(gym.Env):
                 "exclude_current_positions_from_observation must be a bool, got "
                 f"{exclude_current_positions_from_observation!r}")
         self.exclude_positions = exclude_current_positions_from_observation
-        if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
-            raise ValueError(f"curve_resolution must be a CurveResolution or None, got "
-                             f"{curve_resolution!r}")
-        cres = curve_resolution or CurveResolution()
-
-        # --- physics (the table and curves come from the process-wide cache) -------------------
-        table = _common.shared_table(d, table_resolution)
-        tkey = _common._table_key(d, table_resolution)
-        ckey = (config.pipe_radius_m, config.pad_servo_n_per_m, config.n_pads, cres)
-        curves = _common.shared_curves("worm", ckey, tkey,
-                                       lambda: worm_curves(table, config, cres))
-        self.config = config
-        self.worm = Worm(config, curves=curves, valve_tau_s=valve_tau_s)
-        self.model, self.data, self.bank = self.worm.model, self.worm.data, self.worm.bank
+        self._build_robot()
         self.n = n = config.n_muscles
-        self.p_kpa_max = float(curves.p_kpa_max)
-        m = self.model
-        self._lid_qadr = np.array([m.joint(f"lid{k}_x").qposadr[0] for k in range(n + 1)])
-        self._lid_dadr = np.array([m.joint(f"lid{k}_x").dofadr[0] for k in range(n + 1)])
+        self._lid_qadr, self._lid_dadr = self.robot.lid_qpos_adr, self.robot.lid_dof_adr
         self._pitch = np.arange(n + 1) * config.pitch_m
         self._h = config.h_max_m
         self._half_t = 0.5 * config.lid_thickness_m
@@ -257,95 +236,60 @@ class WormEnv(gym.Env):
         high = np.concatenate([np.full(n, 1.0), np.full(n, rate), np.full(n, self.p_kpa_max),
                                np.full(n + 1, xhi), np.full(n + 1, vmax)])
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
-
-        self.render_mode = render_mode
-        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
-        self._renderer = _common.OffscreenRenderer(
-            self.model, self.width, self.height, distance=0.9 * config.body_length_m + 0.15,
-            azimuth=90.0, elevation=-25.0)
-        self._steps = 0
         self._x_c = 0.0
-        self._command = np.zeros(n)
+        self._x, self._vx = self._lids()
+
+    def _camera(self) -> tuple[float, float, float]:
+        return 0.9 * self.config.body_length_m + 0.15, 90.0, -25.0
+
+    def _lookat(self) -> NDArray:
+        return np.array([self._x_c, 0.0, 0.0])
 
     # ---- state -----------------------------------------------------------------------------
     def _lids(self) -> tuple[NDArray, NDArray]:
+        """World x (m) and x velocity (m/s) of the lid centres, from qpos/qvel."""
         q = self.data.qpos[self._lid_qadr]
         v = self.data.qvel[self._lid_dadr]
         return np.cumsum(q) + self._pitch, np.cumsum(v)
 
-    def _obs(self, x: NDArray, vx: NDArray) -> NDArray:
+    def _obs(self) -> NDArray:
+        x, vx = self._x, self._vx
         q = self.data.qpos[self._lid_qadr[1:]]
         qd = self.data.qvel[self._lid_dadr[1:]]
         pos = x - x.mean() if self.exclude_positions else x
         return np.concatenate([-q / self._h, -qd / self._h, self.bank.pressure_kpa, pos, vx])
 
-    def _failure(self, x: NDArray, vx: NDArray) -> str:
-        d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            return "nonfinite_state"
-        if any(d.warning[i].number for i in range(len(d.warning))):
-            return "mujoco_warning"
+    def _observe(self) -> None:
+        self._x, self._vx = self._lids()
+
+    def _robot_failure(self) -> str:
+        x, vx = self._x, self._vx
         if np.abs(vx).max() > self.max_lid_speed_m_s:
             return "lid_speed"
-        eps = -d.qpos[self._lid_qadr[1:]] / self._h
-        if eps.min() < -0.05 or eps.max() > 0.95:
+        if self._muscle_length_failed(-self.data.qpos[self._lid_qadr[1:]] / self._h):
             return "muscle_length"
         if x[0] - self._half_t < self.pipe_x_m[0] or x[-1] + self._half_t > self.pipe_x_m[1]:
             return "left_pipe"
         return ""
 
-    def _info(self, x_c: float, vel: float, r_fwd: float, r_p: float, reason: str) -> dict:
-        return {
-            "time_s": float(self.data.time),
-            "x_centroid_m": x_c,
-            "x_velocity_m_s": vel,
-            "reward_forward": r_fwd,
-            "reward_pressure": r_p,
-            "command_kpa": self._command.copy(),
-            "wall_force_n": self.worm.wall_force_n(),
-            "termination_reason": reason,
-        }
+    def _worm_info(self, x_c: float, vel: float, r_fwd: float, r_p: float, reason: str) -> dict:
+        return self._info(reason, x_centroid_m=x_c, x_velocity_m_s=vel, reward_forward=r_fwd,
+                          reward_pressure=r_p, wall_force_n=self.robot.wall_force_n())
 
-    # ---- Gymnasium API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
-        self.worm.reset(self.reset_noise_m, rng=self.np_random)
-        self._steps = 0
-        self._command[:] = 0.0
-        x, vx = self._lids()
-        self._x_c = float(x.mean())
-        return self._obs(x, vx), self._info(self._x_c, 0.0, 0.0, 0.0, "")
+    def _reset_robot(self, options: dict):
+        self.robot.reset(self.reset_noise_m, rng=self.np_random)
+        self._observe()
+        self._x_c = float(self._x.mean())
+        return self._obs(), self._worm_info(self._x_c, 0.0, 0.0, 0.0, "")
 
-    def step(self, action):
-        cmd = _common.action_to_kpa(action, self.n, self.p_kpa_max)
-        self._command[:] = cmd
-        self.bank.set_command(cmd)
-        self.bank.step(self.frame_skip)
-        self._steps += 1
-        x, vx = self._lids()
-        reason = self._failure(x, vx)
-        x_c = self._x_c if reason == "nonfinite_state" else float(x.mean())
+    def _outcome(self, cmd: NDArray, reason: str):
+        x_c = self._x_c if reason == "nonfinite_state" else float(self._x.mean())
         dx = x_c - self._x_c
         self._x_c = x_c
         r_fwd = self.forward_reward_weight * 1000.0 * dx
-        r_p = -self.pressure_cost_weight * self.dt * float(np.sum((cmd / self.p_kpa_max) ** 2))
-        obs = self._obs(x, vx)
-        if reason:
-            obs = np.clip(np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0),
-                          self.observation_space.low, self.observation_space.high)
-        terminated = bool(reason)
-        truncated = not terminated and self._steps >= self.max_episode_steps
-        info = self._info(x_c, dx / self.dt, r_fwd, r_p, reason)
-        return obs, r_fwd + r_p, terminated, truncated, info
-
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
-            return None
-        return self._renderer.render(self.data, [self._x_c, 0.0, 0.0])
-
-    def close(self) -> None:
-        self._renderer.close()
+        r_p = self._pressure_reward(cmd)
+        return (self._obs(), r_fwd + r_p,
+                self._worm_info(x_c, dx / self.dt, r_fwd, r_p, reason))
 
 
 __all__ = ["DEFAULT_CONTROL_PERIOD_S", "TERMINATION_REASONS", "WormEnv"]

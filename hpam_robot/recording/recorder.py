@@ -380,7 +380,8 @@ class SimRecorder:
 class RecordRerun(gym.Wrapper):
     """A Gymnasium wrapper that records episodes of the hpam envs to Rerun ``.rrd`` files.
 
-    The env must expose ``model``, ``data``, ``bank`` and ``config.design`` (both hpam envs do).
+    The env must expose ``model``, ``data``, ``bank`` and ``config.muscle_design`` (both hpam envs
+    do; the muscle shapes need a MuscleDesign).
     ``path``: the file, or a pattern with ``{episode}`` to record every episode; without the
     pattern the first ``episodes`` episodes are recorded (the second as ``<stem>-ep1.rrd``, ...).
     Each recorded step logs the action and reward beside the physics; the arm's target is drawn
@@ -409,8 +410,8 @@ class RecordRerun(gym.Wrapper):
             p = Path(self._path.format(episode=self._episode))
             if not pattern and self._episode:
                 p = p.with_name(f"{p.stem}-ep{self._episode}.rrd")
-            self._rec = SimRecorder(p, u.model, u.data, u.bank, u.config.design, fps=self._fps,
-                                    **self._kw)
+            self._rec = SimRecorder(p, u.model, u.data, u.bank, u.config.muscle_design,
+                                    fps=self._fps, **self._kw)
             target = getattr(u, "target_m", None)  # the arm env's current target (m)
             if target is not None:
                 self._rec.log_target(np.asarray(target, dtype=float))

@@ -43,20 +43,17 @@ Units: SI (m, kg, s, N, rad); muscle designs in mm (hpam_core); pressures in kPa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core import MuscleDesign, preset
-
-from .. import units
-from .._validate import check_gravity, replace_checked
 from .._validate import check_range as _check
 from ..actuation.bank import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
 from ._spec import new_spec, write_spec
+from .base import MuscleRobot, RobotConfig
 
 ARM_TIMESTEP_S = 1e-4
 """Default physics timestep (s); see the timestep study in benchmarks/bench_arm.py."""
@@ -68,10 +65,11 @@ N_PER_SEGMENT = 3
 
 
 @dataclass(frozen=True)
-class ArmConfig:
+class ArmConfig(RobotConfig):
     """Parameters of the arm (SI units; the muscle design in mm).
 
-    design                       the muscle (hpam_core.MuscleDesign; default preset "table1-a60")
+    design                       the muscle: a hpam_core.MuscleDesign (default preset
+                                 "table1-a60") or a force lookup with its geometry (:mod:`.base`)
     n_segments                   segments in series, in [1, 16]
     muscle_offset_m              radius of the circle the muscle axes lie on, in [r, 4 r]
                                  (r: the muscle's end radius; default 1.6 r = 40 mm)
@@ -91,7 +89,6 @@ class ArmConfig:
     gravity                      (3,) m/s^2 in the world frame (the arm hangs along -z)
     """
 
-    design: MuscleDesign = field(default_factory=lambda: preset("table1-a60"))
     n_segments: int = 4
     muscle_offset_m: float = 0.040
     plate_radius_m: float = 0.065
@@ -103,15 +100,10 @@ class ArmConfig:
     bending_stiffness_nm_per_rad: float = 0.5
     bending_damping_nms_per_rad: float = 0.2
     timestep_s: float = ARM_TIMESTEP_S
-    limit_timeconst_s: float = 0.0
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.design, MuscleDesign):
-            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
-                f"design must be a MuscleDesign, got {type(self.design).__name__}"
-            )
-        r = units.mm_to_m(self.design.r_mm)
+        super().__post_init__()
+        r = self.r_m
         _check("n_segments", self.n_segments, 1, 16, integer=True)
         _check("muscle_offset_m", self.muscle_offset_m, r, 4 * r)
         _check("plate_radius_m", self.plate_radius_m, self.muscle_offset_m, 0.5)
@@ -122,30 +114,12 @@ class ArmConfig:
         _check("axial_damping_ns_per_m", self.axial_damping_ns_per_m, 0.0, 1e4)
         _check("bending_stiffness_nm_per_rad", self.bending_stiffness_nm_per_rad, 0.0, 1e4)
         _check("bending_damping_nms_per_rad", self.bending_damping_nms_per_rad, 0.0, 100.0)
-        _check("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
-        if self.limit_timeconst_s != 0.0:
-            _check("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
-        object.__setattr__(self, "gravity", check_gravity(self.gravity))
-
-    def with_(self, **changes) -> ArmConfig:
-        """A copy with some fields changed (validated again)."""
-        return replace_checked(self, changes)
 
     # ---- derived (SI) ------------------------------------------------------------------------
     @property
     def n_muscles(self) -> int:
         """3 n_segments."""
         return N_PER_SEGMENT * self.n_segments
-
-    @property
-    def r_m(self) -> float:
-        """Muscle end radius (m)."""
-        return units.mm_to_m(self.design.r_mm)
-
-    @property
-    def h_max_m(self) -> float:
-        """Relaxed muscle length (m)."""
-        return units.mm_to_m(self.design.h_max_mm)
 
     @property
     def pitch_m(self) -> float:
@@ -156,10 +130,6 @@ class ArmConfig:
     def length_m(self) -> float:
         """Relaxed length from the base plate's centre to the tip site (m)."""
         return self.n_segments * self.pitch_m + 0.5 * self.plate_thickness_m
-
-    @property
-    def solref_timeconst_s(self) -> float:
-        return self.limit_timeconst_s or 2.0 * self.timestep_s
 
 
 _SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
@@ -178,7 +148,7 @@ def muscle_name(segment: int, i: int) -> str:
 def arm_curves(table: ForceLookup, config: ArmConfig | None = None,
                resolution: CurveResolution | None = None) -> MuscleCurves:
     """The resampled force curves an arm's bank needs (share them between arms of one design)."""
-    h = (config or ArmConfig()).design.h_max_mm
+    h = (config or ArmConfig()).h_max_mm
     return MuscleCurves(table, resolution=resolution or CurveResolution(), h_max_mm=h)
 
 
@@ -274,60 +244,42 @@ def _quat_to_mat(q: NDArray) -> NDArray:
     return out.reshape(3, 3)
 
 
-class Arm:
-    """A compiled arm with its muscle bank: the physics controllers, examples and envs drive.
+class Arm(MuscleRobot):
+    """A compiled arm with its muscle bank: the physics controllers, examples and envs drive
+    (:class:`~.base.MuscleRobot`: ``Arm(config, table, *, curves, valve_tau_s, compiled)``;
+    ``curves``: precomputed :func:`arm_curves`).
 
-    Parameters
-    ----------
-    config : ArmConfig
-    table : ForceLookup, optional
-        The muscle's force table; default ``hpam_core.table.get_table(config.design)``.
-    curves : MuscleCurves, optional
-        Precomputed :func:`arm_curves` (share them between arms of one design).
-    valve_tau_s : float
-        Valve time constant (s), see :class:`MuscleBank`.
-    compiled : bool or None
-        Run :meth:`step` through the compiled inner loop of :mod:`hpam_robot.actuation.arm_cstep` (the bank's exact
-        per-step arithmetic in C, ~3x faster). None: when a C compiler is available, else the
-        numpy bank; True: require it (ValueError if unavailable); False: the numpy bank.
-        ``bank.step`` always remains the numpy path.
+    ``compiled`` (bool or None): run :meth:`step` through the compiled inner loop of
+    :mod:`hpam_robot.actuation.arm_cstep` (the bank's exact per-step arithmetic in C, ~3x
+    faster). None: when a C compiler is available, else the numpy bank; True: require it
+    (ValueError if unavailable); False: the numpy bank. ``bank.step`` always remains the numpy
+    path.
 
     Muscles are numbered ``3 k + i`` (segment k, muscle i at azimuth ``2 pi i / 3``); pressures
-    are accepted as shape (3 n,) or (n, 3) arrays in kPa.
+    are accepted as shape (3 n,) or (n, 3) arrays in kPa. ``reset(qpos_noise, rng,
+    pressure_kpa)``: ``qpos_noise`` in [0, 0.5] adds uniform noise to the joint coordinates:
+    slide in [-noise, 0] m times h_max, hinges in [-noise, noise] rad.
     """
 
-    def __init__(
-        self,
-        config: ArmConfig = ArmConfig(),
-        table: ForceLookup | None = None,
-        *,
-        curves: MuscleCurves | None = None,
-        valve_tau_s: float = 0.05,
-        compiled: bool | None = None,
-    ) -> None:
+    config_class = ArmConfig
+
+    def __init__(self, config: ArmConfig | None = None, table: ForceLookup | None = None, *,
+                 curves: MuscleCurves | None = None, valve_tau_s: float = 0.05,
+                 compiled: bool | None = None) -> None:
         if compiled not in (None, True, False):
             raise ValueError(f"compiled must be None, True or False, got {compiled!r}")
-        if curves is None:
-            if table is None:
-                from hpam_core.table import get_table
+        self._compiled = compiled
+        super().__init__(config, table, curves=curves, valve_tau_s=valve_tau_s)
 
-                table = get_table(config.design)
-            curves = arm_curves(table, config)
-        if abs(curves.h_max_m - config.h_max_m) > 1e-12:
-            raise ValueError(
-                f"curves.h_max_m = {curves.h_max_m} m does not match the design's "
-                f"h_max = {config.h_max_m} m"
-            )
-        self.config = config
-        self.spec = build_spec(config)
-        self.model = self.spec.compile()
-        self.data = mujoco.MjData(self.model)
-        n = config.n_segments
-        names = [muscle_name(k, i) for k in range(n) for i in range(N_PER_SEGMENT)]
-        self.muscle_names: tuple[str, ...] = tuple(names)
-        self.bank = MuscleBank(self.model, self.data, curves, names, names,
-                               valve_tau_s=valve_tau_s)
-        m = self.model
+    build_spec = staticmethod(build_spec)
+    make_curves = staticmethod(arm_curves)
+
+    def _muscle_names(self) -> list[str]:
+        return [muscle_name(k, i) for k in range(self.config.n_segments)
+                for i in range(N_PER_SEGMENT)]
+
+    def _bind(self) -> None:
+        m, n = self.model, self.config.n_segments
         self.plate_body_ids = np.array([m.body(f"plate{k}").id for k in range(n + 1)])
         self.tip_site_id = m.site("tip").id
         self.joint_qpos_adr = np.array(
@@ -335,35 +287,32 @@ class Arm:
         )
         self._base_site_ids = np.array([m.site(f"plate0_out{i}").id
                                         for i in range(N_PER_SEGMENT)])
+
+    def make_bank(self, curves: MuscleCurves, valve_tau_s: float) -> MuscleBank:
+        bank = super().make_bank(curves, valve_tau_s)
         self._stepper = None
-        if compiled is not False:
+        if self._compiled is not False:
             from ..actuation.arm_cstep import compiled_stepper
 
-            self._stepper = compiled_stepper(self.bank)
-            if compiled and self._stepper is None:
+            self._stepper = compiled_stepper(bank)
+            if self._compiled and self._stepper is None:
                 raise ValueError("compiled=True but the compiled stepper is unavailable (needs a "
                                  "C compiler, cc)")
-        self.bank.reset(0.0)
+        return bank
 
-    # ---- sizes and time ----------------------------------------------------------------------
+    def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
+        _check("qpos_noise", qpos_noise, 0.0, 0.5)
+        a = self.joint_qpos_adr
+        self.data.qpos[a[:, 0]] = -rng.uniform(0.0, qpos_noise, a.shape[0]) * \
+            self.config.h_max_m
+        self.data.qpos[a[:, 1:]] = rng.uniform(-qpos_noise, qpos_noise, a[:, 1:].shape)
+
+    # ---- sizes -------------------------------------------------------------------------------
     @property
     def n_segments(self) -> int:
         return self.config.n_segments
 
-    @property
-    def n_muscles(self) -> int:
-        return self.config.n_muscles
-
-    @property
-    def p_kpa_max(self) -> float:
-        """Largest pressure (kPa) the table allows."""
-        return self.bank.curves.p_kpa_max
-
-    @property
-    def time_s(self) -> float:
-        return float(self.data.time)
-
-    # ---- commands ----------------------------------------------------------------------------
+    # ---- commands and stepping ---------------------------------------------------------------
     def _flat(self, p_kpa) -> NDArray:
         p = np.asarray(p_kpa, dtype=float)
         if p.shape == (self.n_segments, N_PER_SEGMENT):
@@ -374,10 +323,6 @@ class Arm:
                 f"scalar, got {p.shape}"
             )
         return p
-
-    def set_pressures(self, p_kpa) -> None:
-        """Commanded pressures (kPa), shape (3 n,), (n, 3) or scalar, each in [0, p_kpa_max]."""
-        self.bank.set_command(self._flat(p_kpa))
 
     @property
     def compiled(self) -> bool:
@@ -390,24 +335,6 @@ class Arm:
             self._stepper.step(nstep)
         else:
             self.bank.step(nstep)
-
-    def reset(self, qpos_noise: float = 0.0, rng: np.random.Generator | None = None,
-              pressure_kpa=0.0) -> None:
-        """Relaxed and straight, at rest, chamber and commanded pressures ``pressure_kpa``.
-
-        ``qpos_noise`` > 0 adds uniform noise to the joint coordinates: slide in [-noise, 0] m
-        times h_max, hinges in [-noise, noise] rad (needs ``rng``).
-        """
-        mujoco.mj_resetData(self.model, self.data)
-        if qpos_noise:
-            if rng is None:
-                raise ValueError("rng is required when qpos_noise > 0")
-            _check("qpos_noise", qpos_noise, 0.0, 0.5)
-            a = self.joint_qpos_adr
-            self.data.qpos[a[:, 0]] = -rng.uniform(0.0, qpos_noise, a.shape[0]) * \
-                self.config.h_max_m
-            self.data.qpos[a[:, 1:]] = rng.uniform(-qpos_noise, qpos_noise, a[:, 1:].shape)
-        self.bank.reset(self._flat(pressure_kpa))
 
     def settle(self, p_kpa, duration_s: float = 0.3) -> NDArray:
         """Command ``p_kpa``, run ``duration_s`` seconds, return the tip position (m)."""
@@ -437,7 +364,8 @@ class Arm:
         return self.data.xquat[self.plate_body_ids].copy()
 
     def segment_coords(self) -> NDArray:
-        """Per segment (extension beyond h_max in m, hinge x angle, hinge y angle in rad), (n, 3)."""
+        """Per segment (extension beyond h_max in m, hinge x angle, hinge y angle in rad),
+        (n, 3)."""
         return self.data.qpos[self.joint_qpos_adr].copy()
 
     def bend_angles_rad(self) -> NDArray:
@@ -456,24 +384,6 @@ class Arm:
             zc = xm[k].T @ xm[k + 1][:, 2]  # child axis in the parent frame
             out[k] = math.atan2(zc[1], zc[0])
         return out
-
-    def stretch_max(self) -> float:
-        """Largest L / h_max - 1 over the muscles (> 0: stretched past h_max)."""
-        return self.bank.stretch_max()
-
-    def energy_j(self) -> float:
-        """Kinetic + potential (joint springs, gravity) energy (J); valid after a step or
-        mj_forward. The muscles' work is not a potential and is not included."""
-        return float(self.data.energy.sum())
-
-    def kinetic_energy_j(self) -> float:
-        """Kinetic energy (J)."""
-        return float(self.data.energy[1])
-
-    def energy_bound_j(self) -> float:
-        """Work of one full contraction of every muscle at the table's largest pressure (J): an
-        upper bound for the kinetic energy the muscles can pump in from rest in one stroke."""
-        return self.bank.work_bound_j()
 
     def muscle_directions(self) -> NDArray:
         """Unit horizontal vectors (3, 3), world frame, from the arm's axis towards muscles 0, 1, 2

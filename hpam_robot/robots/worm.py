@@ -48,7 +48,7 @@ Units: SI (m, kg, s, N); muscle designs in mm (hpam_core); pressures in kPa.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
@@ -56,13 +56,11 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core import MuscleDesign, preset
-
 from .. import units
-from .._validate import check_gravity, replace_checked
 from .._validate import check_range as _check
-from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleCurves
 from ._spec import new_spec, write_spec
+from .base import MuscleRobot, RobotConfig
 
 DEFAULT_TIMESTEP_S = 1e-4
 """Chosen from the timestep study in benchmarks/bench_worm.py: runs converge (advance within
@@ -76,10 +74,11 @@ MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
 
 @dataclass(frozen=True)
-class WormConfig:
+class WormConfig(RobotConfig):
     """Parameters of the worm and its pipe (SI units; the muscle design in mm).
 
-    design                  the muscle (hpam_core.MuscleDesign; default preset "table1-a60")
+    design                  the muscle: a hpam_core.MuscleDesign (default preset "table1-a60")
+                            or a force lookup with its geometry (see :mod:`.base`)
     n_muscles               muscles in series, in [1, 32]
     pipe_radius_m           inner radius of the pipe, in (r, r + 0.5 h_max]
     friction                pad-wall Coulomb friction coefficient, in [0, 3]
@@ -108,7 +107,6 @@ class WormConfig:
                             (0: no floor contact, the worm floats; see the module docstring)
     """
 
-    design: MuscleDesign = field(default_factory=lambda: preset("table1-a60"))
     n_muscles: int = 6
     pipe_radius_m: float = 0.030
     friction: float = 0.6
@@ -128,17 +126,11 @@ class WormConfig:
     pipe_ahead_m: float = 0.6
     wall_thickness_m: float = 0.003
     timestep_s: float = DEFAULT_TIMESTEP_S
-    limit_timeconst_s: float = 0.0
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
     floor_friction: float = 0.0
 
     def __post_init__(self) -> None:
-        if not isinstance(self.design, MuscleDesign):
-            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
-                f"design must be a MuscleDesign, got {type(self.design).__name__}"
-            )
-        r = units.mm_to_m(self.design.r_mm)
-        h = units.mm_to_m(self.design.h_max_mm)
+        super().__post_init__()
+        r, h = self.r_m, self.h_max_m
         _check("n_muscles", self.n_muscles, 1, 32, integer=True)
         _check("pipe_radius_m", self.pipe_radius_m, r, r + 0.5 * h, lo_open=True)
         _check("friction", self.friction, 0.0, 3.0)
@@ -156,32 +148,15 @@ class WormConfig:
         _check("n_wall_sides", self.n_wall_sides, 3, 64, integer=True)
         if self.n_wall_sides % self.n_pads:
             raise ValueError(
-                f"n_wall_sides must be a multiple of n_pads = {self.n_pads}, got {self.n_wall_sides}"
+                f"n_wall_sides must be a multiple of n_pads = {self.n_pads}, got "
+                f"{self.n_wall_sides}"
             )
         _check("pipe_segment_m", self.pipe_segment_m, 0.0, 10.0, lo_open=True)
         _check("pipe_behind_m", self.pipe_behind_m, 0.0, 100.0)
         _check("pipe_ahead_m", self.pipe_ahead_m, 0.0, 100.0)
         _check("wall_thickness_m", self.wall_thickness_m, 0.0, 0.1, lo_open=True)
-        _check("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
-        if self.limit_timeconst_s != 0.0:
-            _check("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
-        object.__setattr__(self, "gravity", check_gravity(self.gravity))
-
-    def with_(self, **changes) -> WormConfig:
-        """A copy with some fields changed (validated again)."""
-        return replace_checked(self, changes)
 
     # ---- derived (SI) ------------------------------------------------------------------------
-    @property
-    def r_m(self) -> float:
-        """Muscle end (lid) radius in m."""
-        return units.mm_to_m(self.design.r_mm)
-
-    @property
-    def h_max_m(self) -> float:
-        """Relaxed muscle length in m."""
-        return units.mm_to_m(self.design.h_max_mm)
-
     @property
     def pitch_m(self) -> float:
         """Relaxed distance between neighbouring lid centres (m)."""
@@ -239,7 +214,7 @@ def worm_curves(table: ForceLookup, config: WormConfig,
     """The resampled curves a worm's bank needs: muscle force, r_max and the pad target."""
     return MuscleCurves(table, resolution=resolution or CurveResolution(),
                         extra={"pad_target_m": pad_target_curve(config)},
-                        h_max_mm=config.design.h_max_mm)
+                        h_max_mm=config.h_max_mm)
 
 
 def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
@@ -380,75 +355,59 @@ def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None
     return write_spec(build_spec(config), path if path is not None else MODELS_DIR / "worm.xml")
 
 
-class Worm:
-    """A compiled worm with its muscle bank: the physics the gait, examples and envs drive.
+class Worm(MuscleRobot):
+    """A compiled worm with its muscle bank: the physics the gait, examples and envs drive
+    (:class:`~.base.MuscleRobot`: ``Worm(config, table, *, curves, valve_tau_s)``; ``curves``:
+    precomputed :func:`worm_curves`).
 
-    Parameters
-    ----------
-    config : WormConfig
-    table : ForceLookup, optional
-        The muscle's force table; default ``hpam_core.table.get_table(config.design)``.
-    curves : MuscleCurves, optional
-        Precomputed :func:`worm_curves` (share them between worms of one config).
-    valve_tau_s : float
-        Valve time constant (s), see :class:`MuscleBank`.
+    Muscle k is ``muscle{k}`` (tail k = 0 to head); its pads are driven by the same lookup.
+    ``reset(qpos_noise, rng)``: ``qpos_noise`` (m) is the largest random compression of each
+    muscle, in [0, 0.5 h_max].
     """
 
-    def __init__(
-        self,
-        config: WormConfig = WormConfig(),
-        table: ForceLookup | None = None,
-        *,
-        curves: MuscleCurves | None = None,
-        valve_tau_s: float = 0.05,
-    ) -> None:
-        if curves is None:
-            if table is None:
-                from hpam_core.table import get_table
+    config_class = WormConfig
 
-                table = get_table(config.design)
-            curves = worm_curves(table, config)
-        self.config = config
-        self.spec = build_spec(config)
-        self.model = self.spec.compile()
-        self.data = mujoco.MjData(self.model)
-        n, npad = config.n_muscles, config.n_pads
-        names = [f"muscle{k}" for k in range(n)]
-        pad_ids = np.array(
-            [[self.model.actuator(f"pad{k}_{j}").id for j in range(npad)] for k in range(n)]
-        )
-        self.bank = MuscleBank(self.model, self.data, curves, names, names,
-                               valve_tau_s=valve_tau_s,
-                               aux=[AuxOutput("pad_target_m", pad_ids)])
-        m = self.model
+    build_spec = staticmethod(build_spec)
+    make_curves = staticmethod(worm_curves)
+
+    @classmethod
+    def curves_key(cls, config: WormConfig, resolution: CurveResolution):
+        return (config.pipe_radius_m, config.pad_servo_n_per_m, config.n_pads, resolution)
+
+    def _muscle_names(self) -> list[str]:
+        return [f"muscle{k}" for k in range(self.config.n_muscles)]
+
+    def _aux_outputs(self) -> list[AuxOutput]:
+        m, npad = self.model, self.config.n_pads
+        pad_ids = np.array([[m.actuator(f"pad{k}_{j}").id for j in range(npad)]
+                            for k in range(self.config.n_muscles)])
+        return [AuxOutput("pad_target_m", pad_ids)]
+
+    def _bind(self) -> None:
+        m, n, npad = self.model, self.config.n_muscles, self.config.n_pads
         self.lid_body_ids = np.array([m.body(f"lid{k}").id for k in range(n + 1)])
         self.waist_body_ids = np.array([m.body(f"waist{k}").id for k in range(n)])
+        lid_joints = [m.joint(f"lid{k}_x") for k in range(n + 1)]
+        self.lid_qpos_adr = np.array([j.qposadr[0] for j in lid_joints])
+        """qpos address of each lid's slide (lid 0: world x; lid k > 0: muscle k-1's extension)"""
+        self.lid_dof_adr = np.array([j.dofadr[0] for j in lid_joints])
         self._pad_geom_muscle = np.full(m.ngeom, -1)
         for k in range(n):
             for j in range(npad):
                 self._pad_geom_muscle[m.geom(f"pad{k}_{j}").id] = k
         self._cf = np.zeros(6)
-        self.bank.reset(0.0)
+
+    def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
+        _check("qpos_noise", qpos_noise, 0.0, 0.5 * self.config.h_max_m)
+        adr = self.lid_qpos_adr[1:]
+        self.data.qpos[adr] = -rng.uniform(0.0, qpos_noise, size=len(adr))
 
     @property
     def n(self) -> int:
+        """Number of muscles."""
         return self.config.n_muscles
 
-    @property
-    def time_s(self) -> float:
-        return float(self.data.time)
-
-    def reset(self, qpos_noise_m: float = 0.0, rng: np.random.Generator | None = None) -> None:
-        """Relaxed, at rest, pressures 0; optional uniform noise (m) on the lid extensions (needs
-        ``rng``)."""
-        mujoco.mj_resetData(self.model, self.data)
-        if qpos_noise_m:
-            if rng is None:
-                raise ValueError("rng is required when qpos_noise_m > 0")
-            adr = [self.model.joint(f"lid{k}_x").qposadr[0] for k in range(1, self.n + 1)]
-            self.data.qpos[adr] = -rng.uniform(0.0, qpos_noise_m, size=len(adr))
-        self.bank.reset(0.0)
-
+    # ---- readouts ------------------------------------------------------------------------------
     def lid_x(self) -> NDArray:
         """World x of the lid centres (m), tail to head, a copy."""
         return self.data.xpos[self.lid_body_ids, 0].copy()
@@ -480,10 +439,6 @@ class Worm:
         eps = b.eps
         r_max = b.curves.evaluate(eps, b.pressure_kpa)[:, b.curves.field("r_max_m")]
         return wall_force_n(self.config, eps, b.pressure_kpa, r_max)
-
-    def energy_j(self) -> float:
-        """Kinetic + potential (springs, gravity) energy (J); needs a step or mj_forward first."""
-        return float(self.data.energy.sum())
 
     @cached_property
     def stroke_max_m(self) -> float:

@@ -29,3 +29,10 @@ def worm_curves(table):
     from hpam_robot.robots.worm import WormConfig, worm_curves
 
     return worm_curves(table, WormConfig())
+
+
+@pytest.fixture(scope="session")
+def arm_curves(table):
+    from hpam_robot.robots.arm import arm_curves
+
+    return arm_curves(table)

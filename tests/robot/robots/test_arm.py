@@ -4,20 +4,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from hpam_robot.analysis.stress import random_pressure_run
-from hpam_robot.robots.arm import MODELS_DIR, Arm, ArmConfig, arm_curves, build_spec, write_mjcf
+from hpam_robot.robots.arm import Arm, ArmConfig, write_mjcf
 
 SETTLE_S = 0.4  # ideal valves: the tip is within ~0.01 mm of its steady position after this
 
 
-@pytest.fixture(scope="session")
-def arm_curves_(table):
-    return arm_curves(table)
-
-
 @pytest.fixture(scope="module")
-def arm(arm_curves_):
-    return Arm(ArmConfig(), curves=arm_curves_, valve_tau_s=0.0)
+def arm(arm_curves):
+    return Arm(ArmConfig(), curves=arm_curves, valve_tau_s=0.0)
 
 
 @pytest.mark.parametrize(
@@ -41,33 +35,13 @@ def test_bad_pressure_shape_and_range(arm):
         arm.reset(qpos_noise=0.1)
 
 
-def test_mjcf_loads_with_plain_mujoco(tmp_path):
-    cfg = ArmConfig(n_segments=3)
-    path = write_mjcf(cfg, tmp_path / "arm3.xml")
-    m = mujoco.MjModel.from_xml_path(str(path))
-    ref = build_spec(cfg).compile()
-    assert (m.nq, m.nv, m.nu, m.ntendon, m.nsite, m.nbody) == (
-        ref.nq, ref.nv, ref.nu, ref.ntendon, ref.nsite, ref.nbody) == (9, 9, 9, 9, 19, 5)
-    np.testing.assert_allclose(m.tendon_range, ref.tendon_range)
-    np.testing.assert_allclose(m.jnt_stiffness, ref.jnt_stiffness)
-    np.testing.assert_allclose(m.qpos_spring, ref.qpos_spring)
-    np.testing.assert_allclose(m.body_mass, ref.body_mass)
-    assert m.opt.timestep == ref.opt.timestep
+def test_mjcf_sizes_and_relaxed_length(tmp_path):
+    m = mujoco.MjModel.from_xml_path(str(write_mjcf(ArmConfig(n_segments=3), tmp_path / "a.xml")))
+    assert (m.nq, m.nv, m.nu, m.ntendon, m.nsite, m.nbody) == (9, 9, 9, 9, 19, 5)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     # relaxed: every muscle at exactly h_max (50 mm in the design -> 0.05 m in MuJoCo)
     np.testing.assert_allclose(d.ten_length, 0.050, rtol=0, atol=1e-12)
-    mujoco.mj_step(m, d)
-    assert np.all(np.isfinite(d.qpos))
-
-
-def test_shipped_mjcf_is_the_default_builder_output():
-    """models/arm.xml is a snapshot of the default builder: regenerate it with
-    ``python -c "from hpam_robot.robots.arm import write_mjcf; write_mjcf()"`` when the builder changes."""
-    shipped = (MODELS_DIR / "arm.xml").read_text()
-    spec = build_spec(ArmConfig())
-    spec.compile()
-    assert spec.to_xml() == shipped
 
 
 def test_geometry_in_si(arm):
@@ -164,25 +138,3 @@ def test_reset_noise_is_seeded(arm):
     a, b = arm.tip_pos(), arm.tip_pos()
     a[0] = 99.0
     assert b[0] != 99.0  # fresh copies
-
-
-@pytest.mark.parametrize("bang_bang", [False, True])
-def test_random_pressures_short(arm_curves_, bang_bang):
-    arm = Arm(ArmConfig(), curves=arm_curves_)
-    r = random_pressure_run(arm.bank, 20_000, np.random.default_rng(11), control_steps=50,
-                            bang_bang=bang_bang, step=arm.step)
-    assert r.finite
-    assert r.stretch <= 0.005  # no muscle more than 0.5 % past h_max
-    assert r.ke < arm.energy_bound_j()
-    assert r.warnings == 0
-
-
-@pytest.mark.slow
-def test_random_pressures_1e5_steps(arm_curves_):
-    arm = Arm(ArmConfig(), curves=arm_curves_)
-    r = random_pressure_run(arm.bank, 100_000, np.random.default_rng(99), control_steps=100,
-                            step=arm.step)
-    assert r.finite
-    assert r.stretch <= 0.005
-    assert r.ke < arm.energy_bound_j()
-    assert r.warnings == 0

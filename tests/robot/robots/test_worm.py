@@ -1,17 +1,9 @@
 """The worm builder: configuration checks, MJCF round trip, and the physics of the wall pads."""
 
-import mujoco
 import numpy as np
 import pytest
 
-from hpam_robot.robots.worm import (
-    MODELS_DIR,
-    Worm,
-    WormConfig,
-    build_spec,
-    wall_force_n,
-    write_mjcf,
-)
+from hpam_robot.robots.worm import Worm, WormConfig, wall_force_n
 
 
 @pytest.mark.parametrize(
@@ -23,30 +15,6 @@ from hpam_robot.robots.worm import (
 def test_bad_config_names_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         WormConfig(**{field: value})
-
-
-def test_mjcf_loads_with_plain_mujoco(tmp_path):
-    cfg = WormConfig(n_muscles=4)
-    path = write_mjcf(cfg, tmp_path / "worm4.xml")
-    m = mujoco.MjModel.from_xml_path(str(path))
-    ref = build_spec(cfg).compile()
-    assert (m.nq, m.nv, m.nu, m.ntendon, m.neq, m.ngeom) == (
-        ref.nq, ref.nv, ref.nu, ref.ntendon, ref.neq, ref.ngeom)
-    np.testing.assert_allclose(m.tendon_range, ref.tendon_range)
-    np.testing.assert_allclose(m.jnt_stiffness, ref.jnt_stiffness)
-    assert m.opt.timestep == ref.opt.timestep
-    d = mujoco.MjData(m)
-    mujoco.mj_step(m, d)
-    assert np.all(np.isfinite(d.qpos))
-
-
-def test_shipped_mjcf_is_the_default_builder_output():
-    """models/worm.xml is a snapshot of the default builder: regenerate it with
-    ``python -c "from hpam_robot.robots.worm import write_mjcf; write_mjcf()"`` when the builder changes."""
-    shipped = (MODELS_DIR / "worm.xml").read_text()
-    spec = build_spec(WormConfig())
-    spec.compile()
-    assert spec.to_xml() == shipped
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,209 @@
+"""What the hpam environments share: :class:`MuscleEnv`, a Gymnasium env around a
+:class:`~hpam_robot.robots.base.MuscleRobot` (in the manner of Gymnasium's ``MujocoEnv``).
+
+The base owns the robot's config (a ``*_config`` argument plus overrides), the timing (physics
+steps per env step, ``dt``, the time limit in steps), the robot itself (force table and curves
+from the process-wide cache of :mod:`._common`), action -> commanded pressure (kPa), the step
+(command, ``frame_skip`` physics steps, failure checks, clipping of a failed observation), the
+pressure cost, reset options, rendering and closing. A subclass sets ``robot_class`` and
+supplies what is its own: :meth:`MuscleEnv._reset_robot` (the starting state),
+:meth:`MuscleEnv._observe` (after the physics steps), :meth:`MuscleEnv._robot_failure`,
+:meth:`MuscleEnv._outcome` (observation, reward, info) and the camera.
+
+The construction order keeps the long work last: the subclass's ``__init__`` calls
+``super().__init__`` (checks every shared argument, builds the config), checks its own
+arguments, then :meth:`MuscleEnv._build_robot` (table, curves, compiling), then its spaces.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+from hpam_core import MuscleDesign
+
+from ..actuation.bank import CurveResolution
+from ..robots.base import MuscleRobot, RobotConfig
+from . import _common
+
+MUSCLE_EPS_RANGE = (-0.05, 0.95)
+"""Contractions outside this range end an episode ("muscle_length"): a muscle stretched 5 % past
+h_max (the fiber limit failed) or contracted past 95 %."""
+
+
+class MuscleEnv(gym.Env):
+    """Base of the hpam envs (see the module docstring); not registered itself."""
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 50}
+    robot_class: ClassVar[type[MuscleRobot]] = MuscleRobot
+    config_arg: ClassVar[str] = "config"
+    """The constructor argument that takes a whole robot config (for error messages)."""
+    default_control_period_s: ClassVar[float] = 0.02
+    reset_option_keys: ClassVar[tuple[str, ...]] = ()
+    """The keys ``reset(options=...)`` accepts; any other raises ValueError."""
+
+    def __init__(
+        self,
+        *,
+        design: Any,
+        config: RobotConfig | None,
+        changes: Mapping[str, Any],
+        control_period_s: float | None,
+        frame_skip: int | None,
+        valve_tau_s: float,
+        table_resolution: dict | None,
+        curve_resolution: CurveResolution | None,
+        max_episode_seconds: float,
+        pressure_cost_weight: float,
+        render_mode: str | None,
+        width: int,
+        height: int,
+    ) -> None:
+        ccls = self.robot_class.config_class
+        if config is not None and not isinstance(config, ccls):
+            raise ValueError(f"{self.config_arg} must be a {ccls.__name__} or None, got "
+                             f"{config!r}")
+        self.design = _common.resolve_design(design)
+        # the config validates (ValueError names the field)
+        self.config = (config or ccls()).with_(design=self.design, **changes)
+        self.width, self.height = _common.check_render_args(
+            render_mode, self.metadata["render_modes"], width, height)
+        self.frame_skip, self.dt, self.max_episode_steps = _common.episode_timing(
+            control_period_s, frame_skip, self.config.timestep_s, max_episode_seconds,
+            self.default_control_period_s)
+        self.valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
+        self.pressure_cost_weight = _common.check_number(
+            "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
+        if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
+            raise ValueError(f"curve_resolution must be a CurveResolution or None, got "
+                             f"{curve_resolution!r}")
+        if table_resolution is not None and not isinstance(self.design, MuscleDesign):
+            raise ValueError("table_resolution applies to a MuscleDesign only; a force lookup "
+                             "given as design is used as it is")
+        self._table_resolution = table_resolution
+        self._curve_resolution = curve_resolution or CurveResolution()
+        self.render_mode = render_mode
+        self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
+        self._steps = 0
+
+    # ---- the robot (the long work: table, curves, compiling) -----------------------------------
+    def _build_robot(self) -> None:
+        """The robot, its table and curves from the process-wide cache, and the renderer."""
+        cls, config, cres = self.robot_class, self.config, self._curve_resolution
+        if isinstance(self.design, MuscleDesign):
+            table = _common.shared_table(self.design, self._table_resolution)
+            tkey = _common._table_key(self.design, self._table_resolution)
+            curves = _common.shared_curves(cls.__name__.lower(), cls.curves_key(config, cres),
+                                           tkey, lambda: cls.make_curves(table, config, cres))
+        else:  # a force lookup of the caller's: used as it is, curves made for this env
+            curves = cls.make_curves(self.design, config, cres)
+        self.robot = cls(config, curves=curves, valve_tau_s=self.valve_tau_s)
+        self.model, self.data, self.bank = self.robot.model, self.robot.data, self.robot.bank
+        self.p_kpa_max = float(curves.p_kpa_max)
+        self._command = np.zeros(self.robot.n_muscles)
+        distance, azimuth, elevation = self._camera()
+        self._renderer = _common.OffscreenRenderer(self.model, self.width, self.height,
+                                                   distance=distance, azimuth=azimuth,
+                                                   elevation=elevation)
+
+    # ---- what a subclass supplies --------------------------------------------------------------
+    def _camera(self) -> tuple[float, float, float]:
+        """(distance m, azimuth deg, elevation deg) of the render camera."""
+        raise NotImplementedError
+
+    def _lookat(self) -> NDArray:
+        """Where the render camera looks (m)."""
+        raise NotImplementedError
+
+    def _markers(self) -> list:
+        """Spheres drawn into a rendered frame: (position (3,) m, radius m, rgba (4,))."""
+        return []
+
+    def _reset_robot(self, options: dict) -> tuple[NDArray, dict]:
+        """Put the robot in its starting state (``self.np_random`` for anything random); return
+        the first observation and info."""
+        raise NotImplementedError
+
+    def _observe(self) -> None:
+        """After the physics steps of an env step: bring the readouts up to date."""
+
+    def _robot_failure(self) -> str:
+        """The robot's own failure checks (the state is finite and MuJoCo raised no warning):
+        a termination reason, or ``""``."""
+        return ""
+
+    def _outcome(self, cmd: NDArray, reason: str) -> tuple[NDArray, float, dict]:
+        """Observation, reward and info of the step just taken (``cmd``: commanded kPa)."""
+        raise NotImplementedError
+
+    # ---- shared pieces -------------------------------------------------------------------------
+    def _failure(self) -> str:
+        d = self.data
+        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            return "nonfinite_state"
+        if any(d.warning[i].number for i in range(len(d.warning))):
+            return "mujoco_warning"
+        return self._robot_failure()
+
+    @staticmethod
+    def _muscle_length_failed(eps: NDArray) -> bool:
+        """A contraction outside :data:`MUSCLE_EPS_RANGE`."""
+        return bool(eps.min() < MUSCLE_EPS_RANGE[0] or eps.max() > MUSCLE_EPS_RANGE[1])
+
+    def _pressure_reward(self, cmd: NDArray) -> float:
+        """-pressure_cost_weight * dt * sum_k (p_cmd_k / p_max)^2."""
+        return -self.pressure_cost_weight * self.dt * float(np.sum((cmd / self.p_kpa_max) ** 2))
+
+    def _info(self, reason: str, **fields) -> dict:
+        return {"time_s": float(self.data.time), **fields, "command_kpa": self._command.copy(),
+                "termination_reason": reason}
+
+    def _check_options(self, options: dict | None) -> dict:
+        options = options or {}
+        unknown = set(options) - set(self.reset_option_keys)
+        if unknown:
+            allowed = ", ".join(self.reset_option_keys) or "none"
+            raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {allowed}")
+        return options
+
+    # ---- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = self._check_options(options)
+        self._steps = 0
+        self._command[:] = 0.0
+        return self._reset_robot(options)
+
+    def step(self, action):
+        cmd = _common.action_to_kpa(action, self.robot.n_muscles, self.p_kpa_max)
+        self._command[:] = cmd
+        self.robot.set_pressures(cmd)
+        self.robot.step(self.frame_skip)
+        self._steps += 1
+        self._observe()
+        reason = self._failure()
+        obs, reward, info = self._outcome(cmd, reason)
+        if reason:
+            obs = np.clip(np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0),
+                          self.observation_space.low, self.observation_space.high)
+        terminated = bool(reason)
+        truncated = not terminated and self._steps >= self.max_episode_steps
+        return obs, reward, terminated, truncated, info
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called with render_mode=None; pass render_mode='rgb_array'")
+            return None
+        return self._renderer.render(self.data, self._lookat(), markers=self._markers())
+
+    def close(self) -> None:
+        renderer = getattr(self, "_renderer", None)
+        if renderer is not None:
+            renderer.close()
+
+
+__all__ = ["MUSCLE_EPS_RANGE", "MuscleEnv"]

@@ -1,0 +1,279 @@
+"""What every muscle robot shares: its muscle, spec -> compile -> data -> actuators, reset, step.
+
+A robot is a frozen config (a :class:`RobotConfig`: the muscle plus the robot's own parameters)
+and a :class:`MuscleRobot` built from it. A subclass supplies only what is its own:
+
+- :meth:`MuscleRobot.build_spec` (the MjSpec of the scene), :meth:`MuscleRobot.make_curves` (the
+  resampled curves its actuators need) and :meth:`MuscleRobot.curves_key`;
+- :meth:`MuscleRobot._muscle_names` (each muscle's tendon and actuator name),
+  :meth:`MuscleRobot._aux_outputs` (further actuator outputs of the same lookup, e.g. the worm's
+  pads), :meth:`MuscleRobot._bind` (the ids its readouts use) and
+  :meth:`MuscleRobot._perturb` (the reset noise);
+- its readouts (tip position, lid positions, wall forces, ...).
+
+The base owns the rest: the force lookup (the config's muscle, or ``hpam_core.table.get_table``
+of its design), compiling, the actuators (:meth:`MuscleRobot.make_bank`: the one place that
+creates them, so another actuator implementation can replace the numpy :class:`MuscleBank`
+behind the same interface), commands, reset, step, time, energy, stretch and work bounds.
+
+The muscle of a config (``design``) is either an :class:`hpam_core.MuscleDesign` (its force table
+comes from ``get_table``) or any force lookup (the :class:`ForceLookup` protocol, e.g. a
+:class:`hpam_core.table.ForceTable` or another muscle type's model) that also gives its geometry:
+a ``design`` attribute (a MuscleDesign, as a ForceTable has) or ``r_mm`` (end radius, mm) and
+``h_max_mm`` (relaxed length, mm) attributes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from hpam_core import MuscleDesign, preset
+
+from .. import units
+from .._validate import check_gravity, check_range, replace_checked
+from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+
+
+def muscle_geometry_mm(muscle) -> tuple[float, float]:
+    """(r_mm, h_max_mm) of a muscle: a MuscleDesign, or a force lookup with a ``design`` or with
+    ``r_mm`` and ``h_max_mm``; else ValueError naming ``design``."""
+    if isinstance(muscle, MuscleDesign):
+        return muscle.r_mm, muscle.h_max_mm
+    if not isinstance(muscle, ForceLookup):
+        raise ValueError(
+            f"design must be a MuscleDesign or a force lookup (p_kpa_max and lookup(eps, p_kpa)), "
+            f"got {type(muscle).__name__}")
+    inner = getattr(muscle, "design", None)
+    if isinstance(inner, MuscleDesign):
+        return inner.r_mm, inner.h_max_mm
+    try:
+        r, h = float(muscle.r_mm), float(muscle.h_max_mm)
+    except (AttributeError, TypeError, ValueError):
+        raise ValueError(
+            "design: a force lookup must give its geometry, a `design` (MuscleDesign) or "
+            "`r_mm` and `h_max_mm` (mm)") from None
+    if not (math.isfinite(r) and math.isfinite(h) and r > 0 and h > 0):
+        raise ValueError(f"design: r_mm and h_max_mm must be > 0 mm, got {r!r}, {h!r}")
+    return r, h
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """What every robot config has (SI units). Subclasses add their own fields and call
+    ``super().__post_init__()`` first.
+
+    design             the muscle: a MuscleDesign (default the preset "table1-a60") or a force
+                       lookup that gives its geometry (see the module docstring)
+    timestep_s         physics timestep, in (0, 0.01]
+    limit_timeconst_s  solref time constant of the fiber limits (and the robot's other stiff
+                       constraints); 0: the robot's default (:attr:`solref_timeconst_s`), else
+                       in [2 timestep, 1] (2 timestep is the stiffest MuJoCo allows)
+    gravity            (3,) m/s^2 in the world frame
+    """
+
+    design: Any = field(default_factory=lambda: preset("table1-a60"))
+    timestep_s: float = 1e-4
+    limit_timeconst_s: float = 0.0
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+
+    def __post_init__(self) -> None:
+        muscle_geometry_mm(self.design)  # ValueError naming `design` if it is neither
+        check_range("timestep_s", self.timestep_s, 0.0, 0.01, lo_open=True)
+        if self.limit_timeconst_s != 0.0:
+            check_range("limit_timeconst_s", self.limit_timeconst_s, 2 * self.timestep_s, 1.0)
+        object.__setattr__(self, "gravity", check_gravity(self.gravity))
+
+    @property
+    def solref_timeconst_s(self) -> float:
+        """The limits' time constant: ``limit_timeconst_s``, or 2 timestep when 0."""
+        return self.limit_timeconst_s or 2.0 * self.timestep_s
+
+    def with_(self, **changes):
+        """A copy with some fields changed (validated again)."""
+        return replace_checked(self, changes)
+
+    @property
+    def r_mm(self) -> float:
+        """Muscle end radius (mm)."""
+        return muscle_geometry_mm(self.design)[0]
+
+    @property
+    def h_max_mm(self) -> float:
+        """Relaxed muscle length (mm)."""
+        return muscle_geometry_mm(self.design)[1]
+
+    @property
+    def r_m(self) -> float:
+        """Muscle end radius in m."""
+        return units.mm_to_m(self.r_mm)
+
+    @property
+    def h_max_m(self) -> float:
+        """Relaxed muscle length in m."""
+        return units.mm_to_m(self.h_max_mm)
+
+    @property
+    def muscle_design(self) -> MuscleDesign | None:
+        """The MuscleDesign of the muscle (its own or its lookup's), None for a lookup without."""
+        if isinstance(self.design, MuscleDesign):
+            return self.design
+        inner = getattr(self.design, "design", None)
+        return inner if isinstance(inner, MuscleDesign) else None
+
+    def force_lookup(self) -> ForceLookup:
+        """The muscle's force lookup: the config's own, or ``get_table(design)`` (shipped table,
+        on-disk cache, or built)."""
+        if isinstance(self.design, MuscleDesign):
+            from hpam_core.table import get_table
+
+            return get_table(self.design)
+        return self.design
+
+
+class MuscleRobot:
+    """A compiled robot with its muscle actuators (see the module docstring).
+
+    Parameters
+    ----------
+    config : the robot's :class:`RobotConfig` subclass (``config_class``)
+    table : ForceLookup, optional
+        The muscle's force lookup; default ``config.force_lookup()``.
+    curves : MuscleCurves, optional
+        Precomputed :meth:`make_curves` (share them between robots of one config).
+    valve_tau_s : float
+        Valve time constant (s), see :class:`MuscleBank`.
+
+    Attributes: ``config``, ``spec``, ``model``, ``data``, ``bank`` (the actuators),
+    ``muscle_names`` (tendon = actuator name of each muscle, in bank order).
+    """
+
+    config_class: ClassVar[type[RobotConfig]] = RobotConfig
+
+    def __init__(self, config: RobotConfig | None = None, table: ForceLookup | None = None, *,
+                 curves: MuscleCurves | None = None, valve_tau_s: float = 0.05) -> None:
+        config = self.config_class() if config is None else config
+        if not isinstance(config, self.config_class):
+            raise ValueError(f"config must be a {self.config_class.__name__}, got "
+                             f"{type(config).__name__}")
+        if curves is None:
+            curves = self.make_curves(table if table is not None else config.force_lookup(),
+                                      config)
+        if abs(curves.h_max_m - config.h_max_m) > 1e-12:
+            raise ValueError(f"curves.h_max_m = {curves.h_max_m} m does not match the muscle's "
+                             f"h_max = {config.h_max_m} m")
+        self.config = config
+        self.spec = self.build_spec(config)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.muscle_names: tuple[str, ...] = tuple(self._muscle_names())
+        self._bind()
+        self.bank = self.make_bank(curves, valve_tau_s)
+        self.bank.reset(0.0)
+
+    # ---- what a robot supplies -----------------------------------------------------------------
+    @classmethod
+    def build_spec(cls, config: RobotConfig) -> mujoco.MjSpec:
+        """The robot's scene as an MjSpec."""
+        raise NotImplementedError
+
+    @classmethod
+    def make_curves(cls, table: ForceLookup, config: RobotConfig,
+                    resolution: CurveResolution | None = None) -> MuscleCurves:
+        """The resampled curves the robot's actuators need (default: force and r_max only)."""
+        return MuscleCurves(table, resolution=resolution or CurveResolution(),
+                            h_max_mm=config.h_max_mm)
+
+    @classmethod
+    def curves_key(cls, config: RobotConfig, resolution: CurveResolution) -> Hashable:
+        """What :meth:`make_curves` depends on besides the table (a cache key)."""
+        return resolution
+
+    def _muscle_names(self) -> Sequence[str]:
+        """The tendon (and actuator) name of each muscle, in bank order."""
+        raise NotImplementedError
+
+    def _aux_outputs(self) -> Sequence[AuxOutput]:
+        """Further actuator outputs of the muscles' lookup (none by default)."""
+        return ()
+
+    def _bind(self) -> None:
+        """Look up the ids the readouts use (called after compiling, before the actuators)."""
+
+    def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
+        """Add the reset noise to ``data.qpos`` (after mj_resetData)."""
+        raise NotImplementedError
+
+    def _flat(self, p_kpa) -> NDArray:
+        """Pressures (kPa) as the bank's (n,) array or a scalar (subclasses accept more shapes)."""
+        return np.asarray(p_kpa, dtype=float)
+
+    # ---- actuators -----------------------------------------------------------------------------
+    def make_bank(self, curves: MuscleCurves, valve_tau_s: float) -> MuscleBank:
+        """The muscles' actuators: the one place they are created (override it to drive the same
+        muscles another way). The numpy :class:`MuscleBank` by default."""
+        names = self.muscle_names
+        return MuscleBank(self.model, self.data, curves, names, names, valve_tau_s=valve_tau_s,
+                          aux=self._aux_outputs())
+
+    # ---- sizes and time ------------------------------------------------------------------------
+    @property
+    def n_muscles(self) -> int:
+        return len(self.muscle_names)
+
+    @property
+    def p_kpa_max(self) -> float:
+        """Largest pressure (kPa) the table allows."""
+        return self.bank.curves.p_kpa_max
+
+    @property
+    def time_s(self) -> float:
+        return float(self.data.time)
+
+    # ---- commands, reset, step -----------------------------------------------------------------
+    def set_pressures(self, p_kpa) -> None:
+        """Commanded pressures (kPa), shape (n_muscles,) or scalar, each in [0, p_kpa_max]."""
+        self.bank.set_command(self._flat(p_kpa))
+
+    def reset(self, qpos_noise: float = 0.0, rng: np.random.Generator | None = None,
+              pressure_kpa=0.0) -> None:
+        """At rest in the relaxed pose, chamber and commanded pressures ``pressure_kpa``; with
+        ``qpos_noise`` > 0 the subclass's noise (needs ``rng``). Ends with mj_forward."""
+        mujoco.mj_resetData(self.model, self.data)
+        if qpos_noise:
+            if rng is None:
+                raise ValueError("rng is required when qpos_noise > 0")
+            self._perturb(qpos_noise, rng)
+        self.bank.reset(self._flat(pressure_kpa))
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps with the muscles acting."""
+        self.bank.step(nstep)
+
+    # ---- energy and bounds ---------------------------------------------------------------------
+    def energy_j(self) -> float:
+        """Kinetic + potential (springs, gravity) energy (J); valid after a step or mj_forward.
+        The muscles' work is not a potential and is not included."""
+        return float(self.data.energy.sum())
+
+    def kinetic_energy_j(self) -> float:
+        """Kinetic energy (J)."""
+        return float(self.data.energy[1])
+
+    def stretch_max(self) -> float:
+        """Largest L / h_max - 1 over the muscles (> 0: a muscle stretched past h_max)."""
+        return self.bank.stretch_max()
+
+    def work_bound_j(self) -> float:
+        """Work of one full contraction of every muscle at the table's largest pressure (J): an
+        upper bound for the kinetic energy the muscles can pump in from rest in one stroke."""
+        return self.bank.work_bound_j()
+
+
+__all__ = ["MuscleRobot", "RobotConfig", "muscle_geometry_mm"]
