@@ -4,6 +4,7 @@ measurement of a returned point into a :class:`SolveResult`."""
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
@@ -12,8 +13,20 @@ from ..design import MuscleDesign
 from ..energy import energy_terms
 from .kkt import KKTPoint, kkt_point, tangent_max_eig
 from .newton import newton
-from .options import AZIMUTH_RESULT_TOL, RESULT_SLACK, SolverOptions
-from .problem import ChainProblem, azimuth_violations, guess_h_min, initial_shape
+from .options import (
+    AZIMUTH_RESULT_TOL,
+    COARSE_N,
+    COARSE_START_MIN_N,
+    RESULT_SLACK,
+    SolverOptions,
+)
+from .problem import (
+    ChainProblem,
+    azimuth_violations,
+    guess_h_min,
+    initial_shape,
+    resample_chain,
+)
 from .result import ConvergenceError, SolveResult
 from .slsqp import slsqp
 from .status import Status
@@ -147,6 +160,10 @@ def solve(
     after a certified step from a near-converged point); ``jac`` ("2-point" or "exact") and
     ``ftol`` (slsqp). Unknown options warn.
 
+    Without ``x0``, chains of ``COARSE_START_MIN_N`` joints or more start from the solution at
+    ``COARSE_N`` joints, resampled (its function evaluations are counted in ``nfev``; ``nit``
+    counts the iterations at ``design.n_joints``).
+
     Returns a :class:`SolveResult`; check ``success`` (a failed solve says why in ``message``).
 
     >>> from hpam_core import preset, solve
@@ -161,21 +178,39 @@ def solve(
     p = _check_p(p_kpa)
     h = target_height(design, h_mm, eps)
     opts = SolverOptions.from_dict(options, method)
+    if x0 is not None:
+        x0 = np.array(x0, dtype=float)
+        if x0.shape != (design.n_joints, 3) or not np.all(np.isfinite(x0)):
+            raise ValueError(
+                f"x0 must be a finite array of shape ({design.n_joints}, 3), got {x0.shape}"
+            )
+    with single_thread_blas():
+        return _solve(design, p, h, method, x0, opts)
+
+
+def _start(design: MuscleDesign, p: float, h: float | None, method: str, opts: SolverOptions):
+    """Start joints (N, 3) and the function evaluations spent finding them: the coarse solution
+    resampled for long chains (nested iteration, see COARSE_N), else :func:`initial_shape`."""
+    if method == "newton" and design.n_joints >= COARSE_START_MIN_N:
+        coarse = _solve(design.with_(n_joints=COARSE_N), p, h, method, None,
+                        replace(opts, eig=False))
+        if coarse.success:
+            return resample_chain(coarse.joints, design.n_joints), coarse.nfev
+    return initial_shape(design, h if h is not None else guess_h_min(design)), 0
+
+
+def _solve(design: MuscleDesign, p: float, h: float | None, method: str,
+           x0: np.ndarray | None, opts: SolverOptions) -> SolveResult:
     prob = ChainProblem(design, p, h)
     if x0 is None:
-        P0 = initial_shape(design, h if h is not None else guess_h_min(design))
+        P0, prob.nfev = _start(design, p, h, method, opts)
     else:
-        P0 = np.array(x0, dtype=float)
-        if P0.shape != (design.n_joints, 3) or not np.all(np.isfinite(P0)):
-            raise ValueError(
-                f"x0 must be a finite array of shape ({design.n_joints}, 3), got {P0.shape}"
-            )
+        P0 = x0
         if h is not None and abs(P0[-1, 2] - h) > 0:
             P0 = P0.copy()
             P0[:, 2] *= h / P0[-1, 2]
-    with single_thread_blas():
-        pt, status, nit = _METHODS[method](prob, P0, opts)
-        return build_result(prob, pt, status, nit, method, opts)
+    pt, status, nit = _METHODS[method](prob, P0, opts)
+    return build_result(prob, pt, status, nit, method, opts)
 
 
 def solve_or_raise(*args, **kw) -> SolveResult:

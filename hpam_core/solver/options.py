@@ -61,6 +61,15 @@ MERIT_FLOOR = 1e-12
 # already within this factor of the tolerances.
 ROUNDOFF_ACCEPT = 1e3
 
+# ---- starts ----------------------------------------------------------------------------------
+# Nested iteration: without a start (x0), a chain of at least COARSE_START_MIN_N joints starts from
+# the COARSE_N-joint solution resampled (problem.resample_chain). Its error, O(1/COARSE_N^2) of
+# the shape, is inside Newton's region of fast convergence, so the fine iteration count does not
+# grow with N (from the generic start it did: 53 iterations at N = 241 for Table 1 alpha = 120).
+# Below COARSE_START_MIN_N the generic start converges in 5-12 iterations and is kept.
+COARSE_N = 31
+COARSE_START_MIN_N = 62
+
 # ---- results ---------------------------------------------------------------------------------
 # A returned point counts as first-order stationary within this factor of tol and ctol (SLSQP's
 # points are re-measured in the Cartesian form, which loses a little to round-off).

@@ -183,6 +183,21 @@ def initial_shape(design: MuscleDesign, h_mm: float) -> np.ndarray:
     return np.stack([np.interp(t, arc, c[:, j]) for j in range(3)], -1)
 
 
+def resample_chain(P: np.ndarray, n_joints: int) -> np.ndarray:
+    """The chain P (M, 3) resampled to ``n_joints`` joints at equal arc length along the cubic
+    spline through its joints (parametrised by their arc length): a start for a finer solve.
+    A linear resample would put the coarse chain's corners into single fine joints, where the
+    bending energy (stiffness ~ 1/L) would turn the start indefinite."""
+    from scipy.interpolate import CubicSpline
+
+    P = np.asarray(P, dtype=float)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(P, axis=0), axis=1))])
+    t = np.linspace(0.0, arc[-1], n_joints)
+    Q = CubicSpline(arc, P, axis=0)(t)
+    Q[0], Q[-1] = P[0], P[-1]
+    return Q
+
+
 def guess_h_min(design: MuscleDesign) -> float:
     """A start height (mm) for the maximum-contraction solve (the straight-fiber trend of the
     notes: eps_max ~ 0.54 x / (x + 3), x = h_max / r)."""

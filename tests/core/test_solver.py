@@ -150,3 +150,30 @@ def test_every_status_has_a_message_and_results_carry_the_enum():
     assert set(STATUS_MESSAGES) == set(Status)
     r = solve(preset("table1-a60"), 50.0, options={"maxiter": 1})
     assert r.status is Status.MAX_ITER and r.message == Status.MAX_ITER.message
+
+
+@pytest.mark.parametrize("name,eps", [("table1-a60", None), ("table1-a120", None), ("table1-a90", 0.05)])
+def test_long_chain_from_the_coarse_solution_finds_the_same_maximum(name, eps):
+    # nested iteration (COARSE_N joints, resampled) against the generic start at N = 121
+    from hpam_core.solver.problem import guess_h_min, initial_shape
+
+    d = preset(name).with_(n_joints=121)
+    nested = solve(d, 50.0, eps=eps)
+    h = d.h_max_mm * (1 - eps) if eps else guess_h_min(d)
+    generic = solve(d, 50.0, eps=eps, x0=initial_shape(d, h))
+    assert nested.success and generic.success and nested.second_order
+    assert nested.eps == pytest.approx(generic.eps, abs=1e-9)
+    assert nested.force_n == pytest.approx(generic.force_n, rel=1e-7, abs=1e-9)
+    np.testing.assert_allclose(nested.joints, generic.joints, atol=1e-5)
+
+
+def test_resampled_chain_keeps_its_ends_and_nearly_its_link_length():
+    from hpam_core.solver.problem import resample_chain
+
+    d = preset("table1-a60")
+    P = solve(d, 50.0).joints
+    Q = resample_chain(P, 121)
+    np.testing.assert_array_equal(Q[[0, -1]], P[[0, -1]])
+    links = np.linalg.norm(np.diff(Q, axis=0), axis=1)
+    L = d.with_(n_joints=121).link_mm
+    assert np.max(np.abs(links / L - 1)) < 1e-3
