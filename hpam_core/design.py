@@ -14,6 +14,12 @@ import numpy as np
 
 STRETCH_MEASURES = ("meridian", "paper")
 
+# The rubber is modelled as a thin shell: its energy is W times its volume t x (area of the fiber
+# surface), all of it at the fiber's stretches. That stops making sense once the wall is as thick
+# as the muscle is wide; walls thicker than the end radius are refused (t_mm <= r_mm). Refused
+# designs are a sliver of the design space: benchmarks/bench_robustness.py counts them.
+T_OVER_R_MAX = 1.0
+
 
 def _check_finite(name: str, value: float) -> float:
     try:
@@ -83,7 +89,8 @@ class MuscleDesign:
       r_mm              radius of both end lids, > 0
       h_max_mm          relaxed height, > 0
       alpha_deg         fiber offset angle between the two ends, in [0, 180)
-      t_mm              rubber wall thickness, >= 0 (0: no rubber energy)
+      t_mm              rubber wall thickness, in [0, r_mm] (0: no rubber energy; a thin shell,
+                        so no thicker than the end radius: T_OVER_R_MAX)
       n_joints          joints per fiber chain N (N - 1 links), >= 3
       n_fibers          number of fibers in the shell, >= 0
       fiber_diameter_mm fiber wire diameter, >= 0
@@ -117,6 +124,11 @@ class MuscleDesign:
         t = _check_finite("t_mm", self.t_mm)
         if t < 0.0:
             raise ValueError(f"t_mm must be >= 0, got {t}")
+        if t > T_OVER_R_MAX * self.r_mm:
+            raise ValueError(
+                f"t_mm must be in [0, {T_OVER_R_MAX:g} r_mm] = [0, {T_OVER_R_MAX * self.r_mm:g}] "
+                f"mm (the rubber is a thin shell on the fiber surface), got {t}"
+            )
         set_(self, "t_mm", t)
         if isinstance(self.n_joints, bool) or int(self.n_joints) != self.n_joints:
             raise ValueError(f"n_joints must be an integer >= 3, got {self.n_joints!r}")

@@ -111,16 +111,26 @@ def _tangent_eigen(J: np.ndarray, W: np.ndarray, m: int):
 
 def _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, curv_tol) -> np.ndarray:
     """Normal step onto the constraints plus a tangent Newton step with |curvature|, each mode
-    capped at STEP_CAP_L links; a negative mode gets at least NEGATIVE_MODE_STEP_L links."""
+    capped so that it moves no coordinate by more than STEP_CAP_L links; a negative mode moves
+    at least NEGATIVE_MODE_STEP_L links.
+
+    The caps are on each mode's largest coordinate displacement, not on its coefficient: a
+    smooth mode of the chain spreads over all n variables (its unit vector has entries of
+    about 1/sqrt(n)), so a coefficient cap would shrink its steps like L / sqrt(n) and the
+    iteration count would grow with N (the symmetry-breaking designs of issue 13 hit the
+    iteration limit at N = 60-120 that way)."""
     dn = -Y @ sla.solve_triangular(R1, fo.c, trans="T")
     wmod = np.maximum(np.abs(w), CURVATURE_FLOOR * ws)
     gr = Z.T @ (Gx + W @ dn)
-    cap = STEP_CAP_L * prob.L
+    modes = Z @ V
+    peak = np.maximum(np.max(np.abs(modes), axis=0), 1e-300)  # per unit coefficient
+    cap = STEP_CAP_L * prob.L / peak
     comp = np.clip(-(V.T @ gr) / wmod, -cap, cap)
-    if w[0] < -curv_tol * ws and abs(comp[0]) < NEGATIVE_MODE_STEP_L * prob.L:
+    least = NEGATIVE_MODE_STEP_L * prob.L / peak[0]
+    if w[0] < -curv_tol * ws and abs(comp[0]) < least:
         # near a saddle the gradient has no grip on the negative mode: step along it
-        comp[0] = math.copysign(NEGATIVE_MODE_STEP_L * prob.L, comp[0] if comp[0] != 0 else 1.0)
-    return dn + Z @ (V @ comp)
+        comp[0] = math.copysign(least, comp[0] if comp[0] != 0 else 1.0)
+    return dn + modes @ comp
 
 
 def _escape_saddle(prob: ChainProblem, x: np.ndarray, f: float, Z, V) -> np.ndarray | None:

@@ -44,8 +44,9 @@ CERTIFICATE_RHOS = (1.0, 1e2, 1e4)
 # ---- Newton: steps off saddles and on indefinite tangent Hessians ----------------------------
 MAX_SADDLE_ESCAPES = 5  # perturbations along negative curvature before giving up (status SADDLE)
 SADDLE_STEPS_L = (0.3, 0.1, 0.03, 0.01)  # trial step lengths along the negative mode, links
-# Each eigen-component of a flipped-curvature step is capped at this fraction of a link (a box
-# trust region): soft or negative modes cannot swamp the rest of the step.
+# Each eigen-mode of a flipped-curvature step moves no coordinate by more than this fraction of
+# a link (a box trust region on each mode's largest displacement, independent of N): soft or
+# negative modes cannot swamp the rest of the step.
 STEP_CAP_L = 0.25
 # Near a saddle the gradient has no grip on the negative mode: step at least this far along it.
 NEGATIVE_MODE_STEP_L = 0.05

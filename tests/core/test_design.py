@@ -86,3 +86,12 @@ def test_paper_design_and_unknown_preset():
     assert (d.r_mm, d.h_max_mm, d.t_mm, d.alpha_deg) == (10.0, 30.0, 0.0, 120.0)
     with pytest.raises(ValueError, match="unknown preset"):
         preset("nope")
+
+
+def test_wall_thicker_than_the_radius_is_refused():
+    # the thin-shell rubber model ends at t = r (issue 13: t_mm = 1e6 used to "solve" to F < 0)
+    with pytest.raises(ValueError, match=re.escape("t_mm must be in [0, 1 r_mm] = [0, 25] mm")):
+        MuscleDesign(t_mm=1e6)
+    with pytest.raises(ValueError, match="t_mm must be in"):
+        MuscleDesign(r_mm=2.0, t_mm=2.5)
+    assert MuscleDesign(r_mm=2.0, t_mm=2.0).t_mm == 2.0  # the bound itself is a design
