@@ -7,12 +7,17 @@ step, the bank
 1. reads the tendon lengths L (m) after ``mj_step1`` (positions of this step, so there is no lag)
    and turns them into contractions ``eps = 1 - L / h_max`` (:func:`hpam_robot.units.contraction`);
 2. advances the chamber pressures by first-order valve dynamics,
-   ``dp/dt = (p_cmd - p) / tau`` (``valve_tau_s``), integrated exactly over the step:
-   ``p += (1 - exp(-dt / tau)) (p_cmd - p)``; ``tau = 0`` makes the valve ideal;
+   ``dp/dt = (p_cmd - p) / tau`` (``valve_tau_s``), integrated exactly over the step, in the
+   arithmetic of MuJoCo's ``filterexact`` activation (so the in-engine actuator of
+   :mod:`.plugin` matches bit for bit): ``p += ((p_cmd - p) / tau) tau (1 - exp(-dt / tau))``;
+   ``tau = 0`` makes the valve ideal (p = p_cmd);
 3. looks up the muscle force F(eps, p) (N) and writes ``-F`` to the ``ctrl`` of the tendon's
    actuator (a positive tendon force lengthens a tendon, a muscle pulls), plus optional auxiliary
    outputs computed from the same lookup (the worm's wall pads, for instance);
 4. lets ``mj_step2`` apply the forces and integrate.
+
+The force of a step uses the pressure at the end of that step (step 2 before step 3): MuJoCo's
+order for an actuator with ``actearly``, which the in-engine actuator sets.
 
 The forces enter as actuator controls computed outside MuJoCo's integrator (no ``mjcb_*``
 callback, so no global state and nothing that breaks ``MjData`` copies). Their stiffness is
@@ -201,6 +206,7 @@ class MuscleCurves:
         self.inv_dp = res.n_p / p_max
         self.x_lo = float(k_floor)  # eps_floor
         self.x_hi = float(n_e)  # eps >= eps_hi: the last node (F = 0)
+        self.y_hi = float(res.n_p)  # p >= p_max: the last node
 
     def cells_for(self, columns: tuple[int, ...]) -> NDArray:
         """The cell coefficients with the given field columns (cached; read-only)."""
@@ -223,12 +229,8 @@ class MuscleCurves:
         e, p = np.broadcast_arrays(np.asarray(eps, float), np.asarray(p_kpa, float))
         shape = e.shape
         x = np.clip(e.ravel() * self.inv_de, self.x_lo, self.x_hi)
-        y = np.clip(p.ravel(), 0.0, self.p_kpa_max) * self.inv_dp
-        ix = x.astype(np.intp)
-        iy = y.astype(np.intp)
-        B = np.stack([np.ones_like(x), x - ix, y - iy, (x - ix) * (y - iy)], axis=1)
-        C = self.cells[iy * self.stride + ix]
-        out = np.matmul(B[:, None, :], C)[:, 0, :]
+        y = np.clip(p.ravel() * self.inv_dp, 0.0, self.y_hi)
+        out = bilinear(self.cells, self.stride, x, y)
         return out.reshape(shape + (len(self.names),))
 
     def force_n(self, eps, p_kpa) -> NDArray:
@@ -248,6 +250,21 @@ class MuscleCurves:
         sec = np.abs(np.diff(F)) * self.inv_de
         i0 = int(np.ceil(self.x_lo))
         return float(np.max(sec[i0:])) / self.h_max_m
+
+
+def bilinear(cells: NDArray, stride: int, x: NDArray, y: NDArray) -> NDArray:
+    """The bilinear cell values at grid coordinates x, y (n,) (already clipped to the grid):
+    ``((c0 + fx c1) + fy c2) + (fx fy) c3`` per field, (n, n_fields). Elementwise IEEE operations
+    in this order, the arithmetic the in-engine actuator (``hpam_muscle.c``) repeats."""
+    ix = x.astype(np.intp)
+    iy = y.astype(np.intp)
+    fx = (x - ix)[:, None]
+    fy = (y - iy)[:, None]
+    C = cells[iy * stride + ix]  # (n, 4, n_fields)
+    out = C[:, 0] + fx * C[:, 1]
+    out += fy * C[:, 2]
+    out += (fx * fy) * C[:, 3]
+    return out
 
 
 @dataclass(frozen=True)
@@ -339,12 +356,15 @@ class MuscleBank:
             raise ValueError("actuators[i] must act on tendons[i]")
         self.n = n
         self.valve_tau_s = tau
-        self._alpha = 1.0 if tau == 0.0 else -math.expm1(-model.opt.timestep / tau)
+        # MuJoCo's filterexact step: tau clamped below at mjMINVAL, then
+        # p + ((cmd - p) / tau) * tau * (1 - exp(-dt / tau)) (mj_nextActivation)
+        self._tau = max(mujoco.mjMINVAL, tau)
+        self._keep = 1.0 - math.exp(-model.opt.timestep / self._tau)
         self.command_kpa = np.zeros(n)
         self.pressure_kpa = np.zeros(n)
-        self._acmd = np.zeros(n)  # alpha * command
+        self._dp = np.zeros(n)
         # Output columns: the force, then each aux field once per actuator it drives. The bank's
-        # cells hold exactly these columns, so one matmul produces every control; when the
+        # cells hold exactly these columns, so one lookup produces every control; when the
         # actuators are laid out muscle by muscle (as the worm builder does) it writes straight
         # into data.ctrl.
         cols, ids = [0], [self.actuator_ids[:, None]]
@@ -367,12 +387,10 @@ class MuscleBank:
         view = _view(data.ctrl, self.ctrl_ids)
         self._direct = view is not None
         self.output = view if view is not None else np.zeros(self.ctrl_ids.shape)
-        self._out3 = self.output[:, None, :]
         self._len = _view(data.ten_length, self.tendon_ids)
         # scratch (preallocated: the step allocates as little as possible)
         self._x = np.empty(n)
         self._y = np.empty(n)
-        self._B = np.ones((n, 1, 4))
         self._a1 = -curves.inv_de / curves.h_max_m  # x = (1 - L / h) / de = a0 + a1 L
         self._a0 = curves.inv_de
 
@@ -387,7 +405,6 @@ class MuscleBank:
                 f"p_kpa must be in [0, {self.curves.p_kpa_max:g}] kPa, got {p}"
             )
         self.command_kpa[:] = p
-        np.multiply(self.command_kpa, self._alpha, out=self._acmd)
 
     def reset(self, pressure_kpa=0.0) -> None:
         """Set chamber and commanded pressures (kPa) and recompute the controls from ``data``."""
@@ -437,21 +454,16 @@ class MuscleBank:
     # ---- the per-step work -------------------------------------------------------------------
     def _lookup(self) -> None:
         c = self.curves
-        x, y, B = self._x, self._y, self._B
+        x, y = self._x, self._y
         L = self._len if self._len is not None else self.data.ten_length[self.tendon_ids]
         np.multiply(L, self._a1, out=x)
         np.add(x, self._a0, out=x)
         np.maximum(x, c.x_lo, out=x)
         np.minimum(x, c.x_hi, out=x)
         np.multiply(self.pressure_kpa, c.inv_dp, out=y)
-        ix = x.astype(np.intp)
-        iy = y.astype(np.intp)
-        np.subtract(x, ix, out=B[:, 0, 1])
-        np.subtract(y, iy, out=B[:, 0, 2])
-        np.multiply(B[:, 0, 1], B[:, 0, 2], out=B[:, 0, 3])
-        iy *= c.stride
-        iy += ix
-        np.matmul(B, self._cells.take(iy, axis=0), out=self._out3)
+        np.maximum(y, 0.0, out=y)
+        np.minimum(y, c.y_hi, out=y)
+        self.output[...] = bilinear(self._cells, c.stride, x, y)
         if not self._direct:
             self.data.ctrl[self.ctrl_ids] = self.output
 
@@ -462,9 +474,15 @@ class MuscleBank:
 
     def advance_valves(self) -> None:
         """One timestep of the first-order valve dynamics (exact for a held command)."""
-        p = self.pressure_kpa
-        np.multiply(p, 1.0 - self._alpha, out=p)
-        np.add(p, self._acmd, out=p)
+        p, dp = self.pressure_kpa, self._dp
+        if self.valve_tau_s == 0.0:
+            p[:] = self.command_kpa
+            return
+        np.subtract(self.command_kpa, p, out=dp)  # MuJoCo's act_dot = (ctrl - act) / tau
+        np.divide(dp, self._tau, out=dp)
+        np.multiply(dp, self._tau, out=dp)  # then act + act_dot * tau * (1 - exp(-dt / tau))
+        np.multiply(dp, self._keep, out=dp)
+        np.add(p, dp, out=p)
 
     def step(self, nstep: int = 1) -> None:
         """Advance ``nstep`` physics steps: mj_step1, valves, lookup, controls, mj_step2."""
@@ -484,4 +502,5 @@ __all__ = [
     "ForceLookup",
     "MuscleBank",
     "MuscleCurves",
+    "bilinear",
 ]

@@ -56,7 +56,7 @@ def load() -> Path:
 
     Raises RuntimeError when the library was not built (reinstall the package:
     ``pip install -e .`` or ``make venv``)."""
-    global _loaded  # noqa: PLW0603 (process-wide, as MuJoCo's plugin registry)
+    global _loaded  # process-wide, as MuJoCo's plugin registry
     if _loaded is not None:
         return _loaded
     path = library_path()
