@@ -1,5 +1,5 @@
-"""Arm benchmarks (Arm.step: the compiled loop of hpam_robot.actuation.arm_cstep when available): steady bending angle vs pressure difference, steps/s of the actuator layer vs
-bare mj_step of the same model, timestep check and the 1e5-step stability run.
+"""Arm benchmarks: steady bending angle vs pressure difference, timestep check and the 1e5-step
+stability run (steps/s of the in-engine muscles vs bare mj_step: benchmarks/bench_engine.py).
 
 Run: ``.venv/bin/python benchmarks/bench_arm.py [--quick]`` (``make bench`` runs it). Prints
 plain-text tables; about a minute on one core (``--quick``: shorter runs).
@@ -66,18 +66,6 @@ def bending_table(cv) -> None:
         print(row)
 
 
-def steps_per_second(cv, quick: bool) -> None:
-    print("\n== Steps/s: actuator layer (mj_step1 + bank + mj_step2) vs bare mj_step, same model")
-    arm = Arm(ArmConfig(), curves=cv)
-    arm.set_pressures(np.tile([30.0, 10.0, 20.0], arm.n_segments))
-    arm.step(3000)
-    _robot_bench.steps_per_second(
-        arm, 2000 if quick else 5000,
-        robot_step_label="with compiled layer (Arm.step)" if arm.compiled else None)
-    if not arm.compiled:
-        print("compiled layer: unavailable (no C compiler)")
-
-
 def timestep_check(cv, quick: bool) -> None:
     print("\n== Timestep check: 1 s of random commands (every 10 ms) per timestep")
     print(f"{'dt (s)':>9} {'uniform ok':>11} {'bang-bang ok':>13} {'max stretch':>12} "
@@ -108,7 +96,6 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     args = ap.parse_args()
     cv = arm_curves(get_table(preset("table1-a60")))
-    steps_per_second(cv, args.quick)
     bending_table(cv)
     timestep_check(cv, args.quick)
     long_stability(cv, args.quick)

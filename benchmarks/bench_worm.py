@@ -1,5 +1,6 @@
-"""Worm benchmarks: timestep study, steps/s of the actuator layer vs bare mj_step, speed and slip
-over the gait parameters, wall force against p * A, and the 1e5-step stability run.
+"""Worm benchmarks: timestep study, speed and slip over the gait parameters, wall force against
+p * A, and the 1e5-step stability run (steps/s of the in-engine muscles vs bare mj_step:
+benchmarks/bench_engine.py).
 
 Run: ``.venv/bin/python benchmarks/bench_worm.py [--quick]`` (``make bench`` runs it). Prints
 plain-text tables; takes a few minutes on one core (``--quick``: shorter runs).
@@ -85,14 +86,6 @@ def timestep_study(table, quick: bool) -> None:
               f"the explicit bound of the steepest curve above, and ideal-valve snaps)")
 
 
-def steps_per_second(table, quick: bool) -> None:
-    print("\n== Steps/s: actuator layer (mj_step1 + bank + mj_step2) vs bare mj_step, same model")
-    w = Worm(WormConfig(), curves=worm_curves(table, WormConfig()))
-    w.set_pressures(np.array([0, 50, 50, 0, 0, 50.0]))
-    w.step(3000)  # a state with pads on the wall (contacts active)
-    _robot_bench.steps_per_second(w, 2000 if quick else 5000)
-
-
 def gait_table(table, quick: bool) -> None:
     print("\n== Speed and slip over the gait parameters (default: T = 1 s, lag = 1/6, duty = 1/3,"
           " 50 kPa)")
@@ -154,7 +147,6 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="shorter runs")
     args = ap.parse_args()
     table = get_table(preset("table1-a60"))
-    steps_per_second(table, args.quick)
     wall_force_table(table)
     timestep_study(table, args.quick)
     gait_table(table, args.quick)

@@ -300,7 +300,50 @@ def _view(arr: NDArray, ids: NDArray):
     return None
 
 
-class MuscleBank:
+class TendonReadouts:
+    """Readouts of muscles on tendons, shared by :class:`MuscleBank` and the in-engine
+    :class:`~hpam_robot.actuation.engine.EngineBank` (needs ``data``, ``tendon_ids``, ``curves``,
+    ``n`` and ``force_n``)."""
+
+    def checked_command(self, p_kpa) -> NDArray:
+        """``p_kpa`` as a float array after the checks of ``set_command`` (shape (n,) or (),
+        each in [0, p_kpa_max] kPa)."""
+        p = np.asarray(p_kpa, dtype=float)
+        if p.shape not in ((), (self.n,)):
+            raise ValueError(f"p_kpa must have shape ({self.n},) or be a scalar, got {p.shape}")
+        pmax = self.curves.p_kpa_max
+        if not np.all(np.isfinite(p)) or np.any(p < 0.0) or np.any(p > pmax):
+            raise ValueError(f"p_kpa must be in [0, {pmax:g}] kPa, got {p}")
+        return p
+
+    @property
+    def lengths_m(self) -> NDArray:
+        """Tendon lengths (m), a copy."""
+        return self.data.ten_length[self.tendon_ids].copy()
+
+    @property
+    def eps(self) -> NDArray:
+        """Contractions 1 - L / h_max (dimensionless), a copy."""
+        return 1.0 - self.data.ten_length[self.tendon_ids] / self.curves.h_max_m
+
+    @property
+    def eps_rate(self) -> NDArray:
+        """d eps / dt (1/s), a copy."""
+        return -self.data.ten_velocity[self.tendon_ids] / self.curves.h_max_m
+
+    def stretch_max(self) -> float:
+        """Largest L / h_max - 1 over the muscles (> 0: a muscle stretched past h_max)."""
+        return float(self.data.ten_length[self.tendon_ids].max()) / self.curves.h_max_m - 1.0
+
+    def work_bound_j(self) -> float:
+        """Work of one full contraction of every muscle at the largest pressure (J): an upper
+        bound for the kinetic energy the muscles can pump in from rest in one stroke."""
+        c = self.curves
+        e = np.linspace(0.0, c.eps_hi, 2001)
+        return self.n * float(np.trapezoid(c.force_n(e, c.p_kpa_max), e)) * c.h_max_m
+
+
+class MuscleBank(TendonReadouts):
     """A bank of table-driven muscles on the tendons of one (model, data) pair.
 
     Parameters
@@ -397,14 +440,7 @@ class MuscleBank:
     # ---- commands and state ------------------------------------------------------------------
     def set_command(self, p_kpa) -> None:
         """Commanded pressures (kPa), shape (n,) or scalar, each in [0, p_kpa_max]."""
-        p = np.asarray(p_kpa, dtype=float)
-        if p.shape not in ((), (self.n,)):
-            raise ValueError(f"p_kpa must have shape ({self.n},) or be a scalar, got {p.shape}")
-        if not np.all(np.isfinite(p)) or np.any(p < 0.0) or np.any(p > self.curves.p_kpa_max):
-            raise ValueError(
-                f"p_kpa must be in [0, {self.curves.p_kpa_max:g}] kPa, got {p}"
-            )
-        self.command_kpa[:] = p
+        self.command_kpa[:] = self.checked_command(p_kpa)
 
     def reset(self, pressure_kpa=0.0) -> None:
         """Set chamber and commanded pressures (kPa) and recompute the controls from ``data``."""
@@ -414,35 +450,9 @@ class MuscleBank:
         self.apply()
 
     @property
-    def lengths_m(self) -> NDArray:
-        """Tendon lengths (m), a copy."""
-        return self.data.ten_length[self.tendon_ids].copy()
-
-    @property
-    def eps(self) -> NDArray:
-        """Contractions 1 - L / h_max (dimensionless), a copy."""
-        return 1.0 - self.data.ten_length[self.tendon_ids] / self.curves.h_max_m
-
-    @property
-    def eps_rate(self) -> NDArray:
-        """d eps / dt (1/s), a copy."""
-        return -self.data.ten_velocity[self.tendon_ids] / self.curves.h_max_m
-
-    @property
     def force_n(self) -> NDArray:
         """Muscle forces F >= 0 (N) applied in the last step, a copy."""
         return -self.output[:, 0]
-
-    def stretch_max(self) -> float:
-        """Largest L / h_max - 1 over the muscles (> 0: a muscle stretched past h_max)."""
-        return float(self.data.ten_length[self.tendon_ids].max()) / self.curves.h_max_m - 1.0
-
-    def work_bound_j(self) -> float:
-        """Work of one full contraction of every muscle at the largest pressure (J): an upper
-        bound for the kinetic energy the muscles can pump in from rest in one stroke."""
-        c = self.curves
-        e = np.linspace(0.0, c.eps_hi, 2001)
-        return self.n * float(np.trapezoid(c.force_n(e, c.p_kpa_max), e)) * c.h_max_m
 
     def aux_value(self, field: str) -> NDArray:
         """The last value (n,) of an auxiliary output, a copy."""
@@ -502,5 +512,6 @@ __all__ = [
     "ForceLookup",
     "MuscleBank",
     "MuscleCurves",
+    "TendonReadouts",
     "bilinear",
 ]

@@ -8,6 +8,8 @@ import mujoco
 
 from hpam_core.atomic import atomic_write
 
+from ..actuation.plugin import xml_full_precision
+
 
 def new_spec(name: str, timestep_s: float, gravity) -> mujoco.MjSpec:
     """An empty MjSpec with the robots' options: explicit Euler (forces are computed outside the
@@ -26,9 +28,10 @@ def new_spec(name: str, timestep_s: float, gravity) -> mujoco.MjSpec:
 
 
 def write_spec(spec: mujoco.MjSpec, path: str | Path) -> Path:
-    """Compile ``spec`` (so the file is known to load) and write its MJCF atomically."""
+    """Compile ``spec`` (so the file is known to load) and write its MJCF atomically (the
+    in-engine muscles' curves with all their digits)."""
     path = Path(path)
     spec.compile()
     with atomic_write(path) as f:
-        f.write(spec.to_xml().encode())
+        f.write(xml_full_precision(spec, spec.to_xml()).encode())
     return path

@@ -15,8 +15,9 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
   constant-curvature bend of a short soft segment).
 - Muscle i of segment k (i = 0, 1, 2 at azimuth ``phi_i = 2 pi i / 3`` from local x) is the spatial
   tendon ``muscle{k}_{i}`` between sites at radius ``muscle_offset_m`` on the facing plate faces,
-  driven by the motor actuator of the same name (ctrl = tendon force, written each step by a
-  :class:`MuscleBank`; actuators are laid out muscle by muscle so the bank writes one block). The
+  driven by the actuator of the same name: in-engine (the ``hpam.muscle`` plugin; ctrl =
+  commanded pressure in kPa, activation = chamber pressure), or in the bare spec a motor whose
+  ctrl (the tendon force) a :class:`MuscleBank` writes each step. The
   tendon length is limited to [0, h_max]: the braided fibers are inextensible, so an
   unpressurised muscle cannot be stretched past h_max (``solreflimit`` stiff: 2 timesteps).
 - Passive elements of a segment (joint springs and dampers, integrated implicitly by MuJoCo's
@@ -51,7 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._validate import check_range as _check
-from ..actuation.bank import CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from ..actuation.bank import CurveResolution, ForceLookup, MuscleCurves
 from ._spec import new_spec, write_spec
 from .base import MuscleRobot, RobotConfig
 
@@ -232,10 +233,14 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
     return spec
 
 
-def write_mjcf(config: ArmConfig = ArmConfig(), path: str | Path | None = None) -> Path:
-    """Write the arm's MJCF (default ``models/arm.xml``); it loads with
-    ``mujoco.MjModel.from_xml_path`` (the muscles then need a :class:`MuscleBank` to act)."""
-    return write_spec(build_spec(config), path if path is not None else MODELS_DIR / "arm.xml")
+def write_mjcf(config: ArmConfig = ArmConfig(), path: str | Path | None = None, *,
+               table: ForceLookup | None = None, valve_tau_s: float = 0.05) -> Path:
+    """Write the arm's MJCF with its in-engine muscles (:meth:`Arm.engine_spec`; default path
+    ``models/arm.xml``). It loads with ``mujoco.MjModel.from_xml_path`` once ``hpam_robot`` is
+    imported; the curves are inside the file. ``table``: default ``config.force_lookup()``."""
+    curves = arm_curves(table if table is not None else config.force_lookup(), config)
+    return write_spec(Arm.engine_spec(config, curves, valve_tau_s),
+                      path if path is not None else MODELS_DIR / "arm.xml")
 
 
 def _quat_to_mat(q: NDArray) -> NDArray:
@@ -246,14 +251,8 @@ def _quat_to_mat(q: NDArray) -> NDArray:
 
 class Arm(MuscleRobot):
     """A compiled arm with its muscle bank: the physics controllers, examples and envs drive
-    (:class:`~.base.MuscleRobot`: ``Arm(config, table, *, curves, valve_tau_s, compiled)``;
+    (:class:`~.base.MuscleRobot`: ``Arm(config, table, *, curves, valve_tau_s, actuation)``;
     ``curves``: precomputed :func:`arm_curves`).
-
-    ``compiled`` (bool or None): run :meth:`step` through the compiled inner loop of
-    :mod:`hpam_robot.actuation.arm_cstep` (the bank's exact per-step arithmetic in C, ~3x
-    faster). None: when a C compiler is available, else the numpy bank; True: require it
-    (ValueError if unavailable); False: the numpy bank. ``bank.step`` always remains the numpy
-    path.
 
     Muscles are numbered ``3 k + i`` (segment k, muscle i at azimuth ``2 pi i / 3``); pressures
     are accepted as shape (3 n,) or (n, 3) arrays in kPa. ``reset(qpos_noise, rng,
@@ -263,20 +262,12 @@ class Arm(MuscleRobot):
 
     config_class = ArmConfig
 
-    def __init__(self, config: ArmConfig | None = None, table: ForceLookup | None = None, *,
-                 curves: MuscleCurves | None = None, valve_tau_s: float = 0.05,
-                 compiled: bool | None = None) -> None:
-        if compiled not in (None, True, False):
-            raise ValueError(f"compiled must be None, True or False, got {compiled!r}")
-        self._compiled = compiled
-        super().__init__(config, table, curves=curves, valve_tau_s=valve_tau_s)
-
     build_spec = staticmethod(build_spec)
     make_curves = staticmethod(arm_curves)
 
-    def _muscle_names(self) -> list[str]:
-        return [muscle_name(k, i) for k in range(self.config.n_segments)
-                for i in range(N_PER_SEGMENT)]
+    @classmethod
+    def muscle_names_of(cls, config: ArmConfig) -> list[str]:
+        return [muscle_name(k, i) for k in range(config.n_segments) for i in range(N_PER_SEGMENT)]
 
     def _bind(self) -> None:
         m, n = self.model, self.config.n_segments
@@ -287,18 +278,6 @@ class Arm(MuscleRobot):
         )
         self._base_site_ids = np.array([m.site(f"plate0_out{i}").id
                                         for i in range(N_PER_SEGMENT)])
-
-    def make_bank(self, curves: MuscleCurves, valve_tau_s: float) -> MuscleBank:
-        bank = super().make_bank(curves, valve_tau_s)
-        self._stepper = None
-        if self._compiled is not False:
-            from ..actuation.arm_cstep import compiled_stepper
-
-            self._stepper = compiled_stepper(bank)
-            if self._compiled and self._stepper is None:
-                raise ValueError("compiled=True but the compiled stepper is unavailable (needs a "
-                                 "C compiler, cc)")
-        return bank
 
     def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
         _check("qpos_noise", qpos_noise, 0.0, 0.5)
@@ -323,18 +302,6 @@ class Arm(MuscleRobot):
                 f"scalar, got {p.shape}"
             )
         return p
-
-    @property
-    def compiled(self) -> bool:
-        """Whether :meth:`step` runs the compiled inner loop."""
-        return self._stepper is not None
-
-    def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps with the muscle bank (compiled loop if enabled)."""
-        if self._stepper is not None:
-            self._stepper.step(nstep)
-        else:
-            self.bank.step(nstep)
 
     def settle(self, p_kpa, duration_s: float = 0.3) -> NDArray:
         """Command ``p_kpa``, run ``duration_s`` seconds, return the tip position (m)."""

@@ -13,8 +13,15 @@ and a :class:`MuscleRobot` built from it. A subclass supplies only what is its o
 
 The base owns the rest: the force lookup (the config's muscle, or ``hpam_core.table.get_table``
 of its design), compiling, the actuators (:meth:`MuscleRobot.make_bank`: the one place that
-creates them, so another actuator implementation can replace the numpy :class:`MuscleBank`
-behind the same interface), commands, reset, step, time, energy, stretch and work bounds.
+creates them), commands, reset, step, time, energy, stretch and work bounds.
+
+Actuation (``actuation=``): "engine" (default) runs the muscles inside ``mj_step``, the
+``hpam.muscle`` engine plugin wired by :meth:`MuscleRobot.engine_spec` (the bank is an
+:class:`~hpam_robot.actuation.engine.EngineBank`; pressures are actuator activations, MuJoCo
+state); "numpy" drives the bare spec with the reference :class:`MuscleBank` between
+``mj_step1`` and ``mj_step2``. Both give the same trajectories bit for bit
+(``tests/robot/actuation/test_engine.py``). A subclass with pads (further actuators of a muscle)
+says so in :meth:`MuscleRobot.engine_pads` as well as in :meth:`MuscleRobot._aux_outputs`.
 
 The muscle of a config (``design``) is either an :class:`hpam_core.MuscleDesign` (its force table
 comes from ``get_table``) or any force lookup (the :class:`ForceLookup` protocol, e.g. a
@@ -38,7 +45,10 @@ from hpam_core import MuscleDesign, preset
 
 from .. import units
 from .._validate import check_gravity, check_range, replace_checked
+from ..actuation import ACTUATIONS
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from ..actuation.engine import EngineBank
+from ..actuation.plugin import use_plugin
 
 
 def muscle_geometry_mm(muscle) -> tuple[float, float]:
@@ -149,15 +159,21 @@ class MuscleRobot:
         Precomputed :meth:`make_curves` (share them between robots of one config).
     valve_tau_s : float
         Valve time constant (s), see :class:`MuscleBank`.
+    actuation : "engine" (default) or "numpy"
+        Where the muscles run (see the module docstring).
 
-    Attributes: ``config``, ``spec``, ``model``, ``data``, ``bank`` (the actuators),
+    Attributes: ``config``, ``actuation``, ``spec``, ``model``, ``data``, ``bank`` (the
+    actuators: an EngineBank or a MuscleBank, one interface),
     ``muscle_names`` (tendon = actuator name of each muscle, in bank order).
     """
 
     config_class: ClassVar[type[RobotConfig]] = RobotConfig
 
     def __init__(self, config: RobotConfig | None = None, table: ForceLookup | None = None, *,
-                 curves: MuscleCurves | None = None, valve_tau_s: float = 0.05) -> None:
+                 curves: MuscleCurves | None = None, valve_tau_s: float = 0.05,
+                 actuation: str = "engine") -> None:
+        if actuation not in ACTUATIONS:
+            raise ValueError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}")
         config = self.config_class() if config is None else config
         if not isinstance(config, self.config_class):
             raise ValueError(f"config must be a {self.config_class.__name__}, got "
@@ -169,7 +185,9 @@ class MuscleRobot:
             raise ValueError(f"curves.h_max_m = {curves.h_max_m} m does not match the muscle's "
                              f"h_max = {config.h_max_m} m")
         self.config = config
-        self.spec = self.build_spec(config)
+        self.actuation = actuation
+        self.spec = (self.engine_spec(config, curves, valve_tau_s) if actuation == "engine"
+                     else self.build_spec(config))
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.muscle_names: tuple[str, ...] = tuple(self._muscle_names())
@@ -182,6 +200,27 @@ class MuscleRobot:
     def build_spec(cls, config: RobotConfig) -> mujoco.MjSpec:
         """The robot's scene as an MjSpec."""
         raise NotImplementedError
+
+    @classmethod
+    def engine_spec(cls, config: RobotConfig, curves: MuscleCurves,
+                    valve_tau_s: float = 0.05) -> mujoco.MjSpec:
+        """:meth:`build_spec` with the muscles (and pads) made ``hpam.muscle`` plugin actuators
+        (:func:`hpam_robot.actuation.plugin.use_plugin`): controls = commanded pressures (kPa),
+        activations = chamber pressures (kPa); the curves travel inside the spec."""
+        pads, gain = cls.engine_pads(config)
+        return use_plugin(cls.build_spec(config), curves, cls.muscle_names_of(config),
+                          valve_tau_s=valve_tau_s, pads=pads, pad_gain_n_per_m=gain)
+
+    @classmethod
+    def muscle_names_of(cls, config: RobotConfig) -> Sequence[str]:
+        """The tendon (and actuator) name of each muscle of ``config``, in bank order."""
+        raise NotImplementedError
+
+    @classmethod
+    def engine_pads(cls, config: RobotConfig) -> tuple[dict[str, list[str]], float]:
+        """Each muscle's pad actuators (position servos towards the ``pad_target_m`` curve, right
+        after the muscle in actuator order) and their stiffness (N/m); none by default."""
+        return {}, 0.0
 
     @classmethod
     def make_curves(cls, table: ForceLookup, config: RobotConfig,
@@ -197,7 +236,7 @@ class MuscleRobot:
 
     def _muscle_names(self) -> Sequence[str]:
         """The tendon (and actuator) name of each muscle, in bank order."""
-        raise NotImplementedError
+        return self.muscle_names_of(self.config)
 
     def _aux_outputs(self) -> Sequence[AuxOutput]:
         """Further actuator outputs of the muscles' lookup (none by default)."""
@@ -215,10 +254,13 @@ class MuscleRobot:
         return np.asarray(p_kpa, dtype=float)
 
     # ---- actuators -----------------------------------------------------------------------------
-    def make_bank(self, curves: MuscleCurves, valve_tau_s: float) -> MuscleBank:
+    def make_bank(self, curves: MuscleCurves, valve_tau_s: float) -> EngineBank | MuscleBank:
         """The muscles' actuators: the one place they are created (override it to drive the same
-        muscles another way). The numpy :class:`MuscleBank` by default."""
+        muscles another way): an :class:`EngineBank` on the plugin's actuators, or the numpy
+        :class:`MuscleBank` (``actuation="numpy"``)."""
         names = self.muscle_names
+        if self.actuation == "engine":
+            return EngineBank(self.model, self.data, curves, names)
         return MuscleBank(self.model, self.data, curves, names, names, valve_tau_s=valve_tau_s,
                           aux=self._aux_outputs())
 

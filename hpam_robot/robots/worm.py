@@ -8,7 +8,9 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
   (muscle k, counted from the tail, spans lid k -> lid k+1). All internal elements therefore act
   between neighbours and conserve the worm's axial momentum.
 - Muscle k is the spatial tendon ``muscle{k}`` between sites on the facing lid faces, driven by the
-  motor actuator ``muscle{k}`` (ctrl = tendon force, written by :class:`MuscleBank`). Its length
+  actuator ``muscle{k}``: in-engine (the ``hpam.muscle`` plugin; ctrl = commanded pressure in
+  kPa, activation = chamber pressure), or in the bare spec a motor whose ctrl (the tendon force)
+  a :class:`MuscleBank` writes. Its length
   is limited to [0, h_max]: braided fibers are inextensible (``solreflimit`` stiff, see
   ``limit_timeconst_s``).
 - Return spring: muscles only pull, so each segment is re-extended by a passive internal spring
@@ -349,10 +351,15 @@ def _prm(*vals) -> list[float]:
     return p
 
 
-def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None) -> Path:
-    """Write the worm's MJCF (default ``models/worm.xml``); it loads with
-    ``mujoco.MjModel.from_xml_path`` (the muscles then need a :class:`MuscleBank` to act)."""
-    return write_spec(build_spec(config), path if path is not None else MODELS_DIR / "worm.xml")
+def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None, *,
+               table: ForceLookup | None = None, valve_tau_s: float = 0.05) -> Path:
+    """Write the worm's MJCF with its in-engine muscles and pads (:meth:`Worm.engine_spec`;
+    default path ``models/worm.xml``). It loads with ``mujoco.MjModel.from_xml_path`` once
+    ``hpam_robot`` is imported (which registers the plugin); the curves are inside the file.
+    ``table``: default ``config.force_lookup()``."""
+    curves = worm_curves(table if table is not None else config.force_lookup(), config)
+    return write_spec(Worm.engine_spec(config, curves, valve_tau_s),
+                      path if path is not None else MODELS_DIR / "worm.xml")
 
 
 class Worm(MuscleRobot):
@@ -374,8 +381,15 @@ class Worm(MuscleRobot):
     def curves_key(cls, config: WormConfig, resolution: CurveResolution):
         return (config.pipe_radius_m, config.pad_servo_n_per_m, config.n_pads, resolution)
 
-    def _muscle_names(self) -> list[str]:
-        return [f"muscle{k}" for k in range(self.config.n_muscles)]
+    @classmethod
+    def muscle_names_of(cls, config: WormConfig) -> list[str]:
+        return [f"muscle{k}" for k in range(config.n_muscles)]
+
+    @classmethod
+    def engine_pads(cls, config: WormConfig) -> tuple[dict[str, list[str]], float]:
+        pads = {f"muscle{k}": [f"pad{k}_{j}" for j in range(config.n_pads)]
+                for k in range(config.n_muscles)}
+        return pads, config.pad_servo_n_per_m
 
     def _aux_outputs(self) -> list[AuxOutput]:
         m, npad = self.model, self.config.n_pads

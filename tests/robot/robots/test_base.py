@@ -47,24 +47,25 @@ class ToyLookup:
         return F, -self.k * p * (e < self.e_max), self.r_mm + self.c * p
 
 
-def test_shipped_mjcf_is_the_default_builder_output(kind):
-    """models/<kind>.xml is a snapshot of the default builder: regenerate it with
-    ``python -c "from hpam_robot.robots.worm import write_mjcf; write_mjcf()"`` (or .arm) when
-    the builder changes."""
-    cls, mod, _ = ROBOTS[kind]
-    spec = cls.build_spec(cls.config_class())
-    spec.compile()
-    assert spec.to_xml() == (mod.MODELS_DIR / f"{kind}.xml").read_text()
+def test_shipped_mjcf_is_the_default_builder_output(kind, tmp_path):
+    """models/<kind>.xml is a snapshot of the default builder with its in-engine muscles:
+    regenerate it with ``python -c "from hpam_robot.robots.worm import write_mjcf; write_mjcf()"``
+    (or .arm) when the builder or the curves change."""
+    mod = ROBOTS[kind][1]
+    written = mod.write_mjcf(path=tmp_path / f"{kind}.xml").read_text()
+    assert written == (mod.MODELS_DIR / f"{kind}.xml").read_text()
 
 
-def test_mjcf_loads_with_plain_mujoco(kind, tmp_path):
+def test_mjcf_loads_with_plain_mujoco(kind, tmp_path, request):
     cls, mod, _ = ROBOTS[kind]
     cfg = small(kind)
     m = mujoco.MjModel.from_xml_path(str(mod.write_mjcf(cfg, tmp_path / "robot.xml")))
-    ref = cls.build_spec(cfg).compile()
+    ref = cls.engine_spec(cfg, request.getfixturevalue(f"{kind}_curves")).compile()
+    np.testing.assert_array_equal(m.numeric_data, ref.numeric_data)  # the curves, all digits
     for size in ("nq", "nv", "nu", "ntendon", "neq", "ngeom", "nsite", "nbody"):
         assert getattr(m, size) == getattr(ref, size), size
-    for arr in ("tendon_range", "jnt_stiffness", "qpos_spring", "body_mass", "actuator_gainprm"):
+    for arr in ("tendon_range", "jnt_stiffness", "qpos_spring", "body_mass", "actuator_ctrlrange",
+                "actuator_dynprm"):
         # MJCF holds numbers as text: sizes (and so masses from density) to ~6 digits
         np.testing.assert_allclose(getattr(m, arr), getattr(ref, arr), rtol=1e-5, err_msg=arr)
     assert m.opt.timestep == ref.opt.timestep

@@ -1,0 +1,109 @@
+"""The muscles of a model wired to the in-engine actuator (:mod:`.plugin`), with the interface of
+the numpy :class:`~hpam_robot.actuation.bank.MuscleBank`.
+
+:class:`EngineBank` holds no state of its own: the commanded pressures are the muscle actuators'
+controls (``data.ctrl``, kPa), the chamber pressures their activations (``data.act``, kPa; the
+controls for an ideal valve), the forces ``data.actuator_force``. Stepping is ``mj_step``, so a
+copy of ``data`` (``mj_copyData``, ``mj_getState``/``mj_setState``) is a copy of the muscles too.
+
+Units: lengths in m, forces in N, pressures in kPa, time in s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from .bank import MuscleCurves, TendonReadouts
+from .plugin import PLUGIN_NAME
+
+
+def _strided(arr: NDArray, ids: NDArray) -> NDArray:
+    """A view of arr[ids] when ids are evenly spaced and increasing (else ValueError)."""
+    if ids.size == 1:
+        return arr[ids[0] : ids[0] + 1]
+    step = int(ids[1] - ids[0])
+    if step <= 0 or not np.all(np.diff(ids) == step):
+        raise ValueError("the muscle actuators must be evenly spaced in the actuator order")
+    return arr[ids[0] : ids[-1] + 1 : step]
+
+
+class EngineBank(TendonReadouts):
+    """Muscles of ``model`` driven by the ``hpam.muscle`` plugin (built by :func:`.use_plugin`).
+
+    Parameters
+    ----------
+    model, data : mujoco.MjModel, mujoco.MjData
+    curves : MuscleCurves
+        The curves the model's plugin data came from (for readouts such as ``eps_max``).
+    muscles : sequence of actuator names or ids, one per muscle (plugin actuators on tendons)
+
+    Live views (valid for the life of ``data``): ``command_kpa`` (n,), ``pressure_kpa`` (n,).
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, curves: MuscleCurves,
+                 muscles: Sequence) -> None:
+        ids = []
+        for it in muscles:
+            i = int(it) if isinstance(it, (int, np.integer)) else \
+                mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, str(it))
+            if not 0 <= i < model.nu:
+                raise ValueError(f"muscles: no actuator {it!r} in the model")
+            ids.append(i)
+        self.actuator_ids = np.asarray(ids, dtype=np.intp)
+        self.n = self.actuator_ids.size
+        if self.n == 0:
+            raise ValueError("muscles must not be empty")
+        for a in self.actuator_ids:
+            inst = model.actuator_plugin[a]
+            if inst < 0 or model.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_TENDON:
+                raise ValueError(f"actuator {a} is not a {PLUGIN_NAME} actuator on a tendon")
+        self.model, self.data, self.curves = model, data, curves
+        self.tendon_ids = model.actuator_trnid[self.actuator_ids, 0].astype(np.intp)
+        adr = model.actuator_actadr[self.actuator_ids]
+        dyn = model.actuator_dyntype[self.actuator_ids]
+        if np.all(adr < 0):
+            self.valve_tau_s = 0.0
+            self.pressure_kpa = _strided(data.ctrl, self.actuator_ids)
+        elif np.all(adr >= 0) and np.all(dyn == mujoco.mjtDyn.mjDYN_FILTEREXACT):
+            taus = model.actuator_dynprm[self.actuator_ids, 0]
+            if not np.all(taus == taus[0]):
+                raise ValueError("the muscles' valve time constants (dynprm[0]) must be equal")
+            self.valve_tau_s = float(taus[0])
+            self.pressure_kpa = _strided(data.act, adr)
+        else:
+            raise ValueError("the muscles must all be filterexact with actdim 1, or all without "
+                             "activation (ideal valve)")
+        self.command_kpa = _strided(data.ctrl, self.actuator_ids)
+        self._force = _strided(data.actuator_force, model.actuator_outadr[self.actuator_ids])
+
+    # ---- commands and state ------------------------------------------------------------------
+    def set_command(self, p_kpa) -> None:
+        """Commanded pressures (kPa), shape (n,) or scalar, each in [0, p_kpa_max]."""
+        self.command_kpa[:] = self.checked_command(p_kpa)
+
+    def reset(self, pressure_kpa=0.0) -> None:
+        """Set chamber and commanded pressures (kPa) and run ``mj_forward``."""
+        self.set_command(pressure_kpa)
+        if self.valve_tau_s > 0.0:
+            self.pressure_kpa[:] = self.command_kpa
+        mujoco.mj_forward(self.model, self.data)
+
+    def apply(self) -> None:
+        """Recompute the forces from the current state (``mj_forward``)."""
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps (``mj_step``)."""
+        mujoco.mj_step(self.model, self.data, int(nstep))
+
+    @property
+    def force_n(self) -> NDArray:
+        """Muscle forces F >= 0 (N) applied in the last step, a copy."""
+        return -self._force
+
+
+__all__ = ["EngineBank"]
