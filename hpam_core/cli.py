@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from importlib.metadata import entry_points
 
 from . import __version__
 from .solver import ConvergenceError
@@ -65,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(name).add_parser(sub)
+    # sub-commands of other packages (hpam_robot's ``view``): entry points "module:add_parser"
+    for ep in entry_points(group="hpam.commands"):
+        ep.load()(sub)
     return parser
 
 
