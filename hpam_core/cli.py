@@ -22,6 +22,7 @@ COMMANDS = (
     "hpam_core.commands.plot",
     "hpam_core.commands.replay",
     "hpam_core.commands.map",
+    "hpam_core.commands.design",
 )
 
 DESCRIPTION = (

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
+from ..atomic import check_dir_target, check_file_target
 from ..design import PRESETS, preset
 from ..executors import ENGINES
 from . import progress_bar
@@ -101,6 +101,7 @@ def designs_from_args(args: argparse.Namespace) -> list:
 def run_build(args: argparse.Namespace) -> int:
     from ..maps import MapSpec, build_map
 
+    out = check_file_target(args.out, suffix=".parquet", what="--out")
     designs = designs_from_args(args)
     spec = MapSpec(p_kpa=_floats(args.p_kpa), eps=_floats(args.eps))
     cache = False if args.no_cache else args.cache
@@ -114,7 +115,7 @@ def run_build(args: argparse.Namespace) -> int:
         raise ValueError(str(exc)) from None
     finally:
         close()
-    path = m.save(args.out)
+    path = m.save(out)
     dt = time.perf_counter() - t0
     ev = m.meta["evaluated"]
     print(f"wrote {path} ({path.stat().st_size / 1024:.1f} KiB) in {dt:.2f} s"
@@ -143,7 +144,7 @@ def run_plot(args: argparse.Namespace) -> int:
 
     m = _load(args.file)
     eps = args.eps if args.eps is not None else m.meta["spec"]["eps"][0]
-    out = Path(args.out)
+    out = check_dir_target(args.out, what="--out")
     tag = f"p{args.p_kpa:g}"
     try:
         paths = [
