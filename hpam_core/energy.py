@@ -290,6 +290,29 @@ def _scatter_index(N: int, nb: int):
     return out
 
 
+# Half bandwidth of the Hessian in the joint-major order (x_1, y_1, z_1, x_2, ...): the bending
+# pair blocks couple joints k and k + 2, i.e. coordinates 3k and 3k + 8.
+HESS_KD = 8
+
+
+@functools.lru_cache(maxsize=64)
+def _band_index(N: int, nb: int):
+    """For ``nb`` problems of N joints: which entries of the dense scatter (:func:`_scatter_index`,
+    link blocks; link blocks + pair blocks + transposes) fall in the lower triangle, and their flat
+    index in LAPACK lower band storage ab[i - j, j] = H[i, j], shape (nb, HESS_KD + 1, 3N)."""
+    n3 = 3 * N
+    out = []
+    for idx in _scatter_index(N, nb)[1:]:
+        b, rem = np.divmod(idx, n3 * n3)
+        i, j = np.divmod(rem, n3)
+        keep = np.nonzero(i >= j)[0]
+        band = b[keep] * ((HESS_KD + 1) * n3) + (i[keep] - j[keep]) * n3 + j[keep]
+        keep.setflags(write=False)
+        band.setflags(write=False)
+        out += [keep, band]
+    return tuple(out)
+
+
 def _link_blocks_cartesian(P, r, gq, Hq):
     """Per-link meridian derivatives over q = (r_a, z_a, r_b, z_b) -> Cartesian per link:
     gradient (..., Lk, 6) and Hessian (..., Lk, 6, 6) over (x_a, y_a, z_a, x_b, y_b, z_b)."""
@@ -315,13 +338,20 @@ def _link_blocks_cartesian(P, r, gq, Hq):
     return g6, H6
 
 
-def _assemble(N, batch, g6, H6, bend_g, bend_H):
-    """Scatter per-link blocks into a joint gradient (..., N, 3) and Hessian (..., 3N, 3N).
+def _assemble(N, batch, g6, H6, bend_g, bend_H, banded=False):
+    """Scatter per-link blocks into a joint gradient (..., N, 3) and Hessian (..., 3N, 3N), or
+    with ``banded`` its lower band (..., HESS_KD + 1, 3N) (LAPACK storage ab[i - j, j] = H[i, j]).
 
     ``g6``, ``H6``: derivatives of f per link (owned, modified in place); ``bend_g``, ``bend_H``:
     derivatives of the bending energy over link vectors, which f subtracts."""
     nb = int(np.prod(batch, dtype=int))
     gidx, hlink, hall = _scatter_index(N, nb)
+    if banded:
+        keep_link, hlink, keep_all, hall = _band_index(N, nb)
+        hshape = batch + (HESS_KD + 1, 3 * N)
+    else:
+        keep_link = keep_all = slice(None)
+        hshape = batch + (3 * N, 3 * N)
     if bend_g is not None:
         # d_k = P_{k+1} - P_k: joint k gets -dE/dd_k, joint k+1 gets +dE/dd_k; f has -E
         g6[..., :3] += bend_g
@@ -331,8 +361,8 @@ def _assemble(N, batch, g6, H6, bend_g, bend_H):
     if H6 is None:
         return g, None
     if bend_H is None:
-        H = np.bincount(hlink, H6.ravel(), minlength=nb * gsz * gsz)
-        return g, H.reshape(batch + (gsz, gsz))
+        H = np.bincount(hlink, H6.ravel()[keep_link], minlength=int(np.prod(hshape)))
+        return g, H.reshape(hshape)
     D, S = bend_H
     H6[..., :3, :3] -= D
     H6[..., 3:, 3:] -= D
@@ -346,17 +376,20 @@ def _assemble(N, batch, g6, H6, bend_g, bend_H):
     M[..., 3:, :3] = -S
     M *= -1.0
     Mr = M.ravel()
-    H = np.bincount(hall, np.concatenate([H6.ravel(), Mr, Mr]), minlength=nb * gsz * gsz)
-    return g, H.reshape(batch + (gsz, gsz))
+    H = np.bincount(hall, np.concatenate([H6.ravel(), Mr, Mr])[keep_all],
+                    minlength=int(np.prod(hshape)))
+    return g, H.reshape(hshape)
 
 
 def objective(
-    P: np.ndarray, design: MuscleDesign, p_mpa, order: int = 0
+    P: np.ndarray, design: MuscleDesign, p_mpa, order: int = 0, *, banded: bool = False
 ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """f = p V - E_rubber - N_fiber E_fiber at joint positions P (..., N, 3) in mm.
 
     p_mpa: gauge pressure in MPa, scalar or shape (...) matching P's batch.
-    order: 0 value only, 1 with gradient (..., N, 3), 2 also Hessian (..., 3N, 3N).
+    order: 0 value only, 1 with gradient (..., N, 3), 2 also Hessian (..., 3N, 3N), or with
+    ``banded`` its lower band (..., HESS_KD + 1, 3N) in LAPACK storage ab[i - j, j] = H[i, j]
+    (the Hessian is banded: a joint couples to its neighbours' neighbours at most).
     Returns (f, grad, hess) with None for what was not asked.
     """
     P = np.asarray(P, dtype=float)
@@ -387,7 +420,7 @@ def objective(
     if order == 0:
         return f, None, None
     g6, H6 = _link_blocks_cartesian(P, r, gq, Hq)
-    g, H = _assemble(N, batch, g6, H6, bg, bH)
+    g, H = _assemble(N, batch, g6, H6, bg, bH, banded)
     return f, g, H
 
 

@@ -24,9 +24,10 @@ from .problem import ChainProblem
 
 @dataclass(frozen=True, eq=False)
 class FirstOrder:
-    """First-order quantities at a point: c (m,) mm, J (m, n), the lower Cholesky factor of
-    J J^T, the least-squares multipliers lam (m,), the relative stationarity and link residual,
-    and the gradient scale max |grad g| on the free variables (N)."""
+    """First-order quantities at a point: c (m,) mm, J (m, n) (dense, or
+    :class:`.banded.SparseRows`), the factor of J J^T (or of the banded projection system), the
+    least-squares multipliers lam (m,), the relative stationarity and link residual, and the
+    gradient scale max |grad g| on the free variables (N)."""
 
     c: np.ndarray
     J: np.ndarray
@@ -41,8 +42,10 @@ class FirstOrder:
 class KKTPoint:
     """What a solve hands to its result: the joints P (N, 3), the full gradient G (3N,) of g = -f,
     multipliers lam (m,), stationarity and link residual (relative), f (N mm), the Lagrangian
-    Hessian W (n, n) and constraint Jacobian J (m, n) on the free variables, and whether W is
-    certified positive definite on null(J) (second-order sufficiency)."""
+    Hessian W (n, n) and constraint Jacobian J (m, n) on the free variables (dense from
+    :func:`kkt_point`; :class:`.banded.SymBand` and :class:`.banded.SparseRows` from the banded
+    Newton iteration, ``.dense()`` converts), and whether W is certified positive definite on
+    null(J) (second-order sufficiency)."""
 
     P: np.ndarray
     G: np.ndarray
@@ -101,9 +104,11 @@ def first_order(prob: ChainProblem, P: np.ndarray, G: np.ndarray) -> FirstOrder 
     return FirstOrder(c, J, JJt, lam, stat, np.max(np.abs(c)) / prob.L, gscale)
 
 
-def tangent_max_eig(W: np.ndarray, J: np.ndarray) -> float:
+def tangent_max_eig(W, J) -> float:
     """Largest eigenvalue of the Hessian of the Lagrangian of f on null(J), relative to the
-    largest magnitude (W is the Lagrangian Hessian of g = -f)."""
+    largest magnitude (W is the Lagrangian Hessian of g = -f; dense, or banded/sparse)."""
+    W = W.dense() if hasattr(W, "dense") else W
+    J = J.dense() if hasattr(J, "dense") else J
     m = J.shape[0]
     Q, _ = np.linalg.qr(J.T, mode="complete")
     Z = Q[:, m:]
@@ -134,3 +139,36 @@ def kkt_point(prob: ChainProblem, P: np.ndarray) -> KKTPoint:
         J=J,
         certified=Lc is not None,
     )
+
+
+class DenseLinalg:
+    """The dense backend of the Newton iteration (options ``linalg="dense"``): dense W and J,
+    Cholesky of W + rho J^T J, the Newton-KKT step by its Schur complement; O(N^3) per
+    iteration, kept as the reference for the banded backend (:mod:`.banded`)."""
+
+    banded = False
+
+    def first_order(self, prob, P, G):
+        return first_order(prob, P, G)
+
+    def lagrangian_hessian(self, prob, H, lam):
+        return prob.lagrangian_hessian(H, lam)
+
+    def certify(self, prob, W, fo):
+        Lc, rho = certify(W, fo.J, hessian_scale(W))
+        return None if Lc is None else (Lc, rho)
+
+    def newton_step(self, prob, cert, fo, Gx):
+        Lc, rho = cert
+        m = prob.m
+        J, c = fo.J, fo.c
+        X = cho_solve(Lc, np.column_stack([J.T, Gx + rho * (J.T @ c)]))
+        XJ, Xr = X[:, :m], X[:, m]
+        Sc = chol(J @ XJ)
+        if Sc is None:
+            return None
+        lp = cho_solve(Sc, c - J @ Xr)
+        return -(Xr + XJ @ lp)
+
+    def correction(self, prob, fo, ct):
+        return fo.J.T @ cho_solve(fo.jjt_factor, ct)

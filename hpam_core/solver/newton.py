@@ -25,15 +25,8 @@ import numpy as np
 import scipy.linalg as sla
 
 from ..energy import objective
-from .kkt import (
-    FirstOrder,
-    KKTPoint,
-    certify,
-    cho_solve,
-    chol,
-    first_order,
-    hessian_scale,
-)
+from .banded import BandedLinalg, dense
+from .kkt import DenseLinalg, FirstOrder, KKTPoint
 from .options import (
     ACTIVE_CHANGES_PER_JOINT,
     ARMIJO,
@@ -84,19 +77,6 @@ def _bound_to_release(prob: ChainProblem, fo: FirstOrder) -> int | None:
         return None
     j = int(np.argmax(lam_b))
     return j if lam_b[j] > BOUND_MULTIPLIER_TOL * fo.gscale else None
-
-
-def _certified_step(Lc: np.ndarray, rho: float, fo: FirstOrder, Gx: np.ndarray, m: int):
-    """Newton-KKT step d (n,) from the factor Lc of W + rho J^T J by the Schur complement
-    J (W + rho J^T J)^-1 J^T; None if that complement is singular."""
-    J, c = fo.J, fo.c
-    X = cho_solve(Lc, np.column_stack([J.T, Gx + rho * (J.T @ c)]))
-    XJ, Xr = X[:, :m], X[:, m]
-    Sc = chol(J @ XJ)
-    if Sc is None:
-        return None
-    lp = cho_solve(Sc, c - J @ Xr)
-    return -(Xr + XJ @ lp)
 
 
 def _tangent_eigen(J: np.ndarray, W: np.ndarray, m: int):
@@ -159,7 +139,7 @@ def _merit(prob: ChainProblem, x: np.ndarray, mu: float) -> tuple[float, np.ndar
     return g + mu * np.sum(np.abs(c)), c
 
 
-def _line_search(prob, x, d, f, Gx, fo: FirstOrder, mu: float):
+def _line_search(prob, la, x, d, f, Gx, fo: FirstOrder, mu: float):
     """Backtracking on the l1 merit with a second-order correction at the first trial.
     Returns (accepted point, step length) or None."""
     csum = np.sum(np.abs(fo.c))
@@ -173,7 +153,7 @@ def _line_search(prob, x, d, f, Gx, fo: FirstOrder, mu: float):
             if phi <= phi0 + ARMIJO * alpha * dphi:
                 return xt, alpha
             if ls == 0:
-                xs = xt - fo.J.T @ cho_solve(fo.jjt_factor, ct)
+                xs = xt - la.correction(prob, fo, ct)
                 phis, cs = _merit(prob, xs, mu)
                 if cs is not None and phis <= phi0 + ARMIJO * dphi:
                     return xs, alpha
@@ -181,8 +161,13 @@ def _line_search(prob, x, d, f, Gx, fo: FirstOrder, mu: float):
     return None
 
 
+# linear algebra of the iteration, by options linalg
+LINALG = {"banded": BandedLinalg(), "dense": DenseLinalg()}
+
+
 def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOutcome:
     """Maximise f on ``prob`` from the free variables ``x0`` (n,)."""
+    la = LINALG[opts.linalg]
     tol, ctol = opts.tol, opts.ctol
     max_changes = ACTIVE_CHANGES_PER_JOINT * prob.N
     x = x0.copy()
@@ -197,13 +182,13 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
     for nit in range(1, opts.maxiter + 1):
         P = prob.joints(x)
         light = light_ok and prev is not None and prev.stat <= LIGHT_CHECK_STAT
-        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2)
+        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2, banded=la.banded)
         prob.nfev += 1
         if not np.isfinite(f):
             status = Status.NON_FINITE
             break
         G = -Gp.ravel()
-        fo = first_order(prob, P, G)
+        fo = la.first_order(prob, P, G)
         if fo is None:  # links of length L are never parallel in a valid chain
             status = Status.NON_FINITE
             break
@@ -212,12 +197,12 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 point = KKTPoint(P, G, fo.lam, fo.stat, fo.cres, f, prev.W, fo.J, True)
                 status = Status.CONVERGED
                 break
-            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2)  # not yet: a full iteration
+            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2, banded=la.banded)  # a full iteration
         prev = None
         Gx = G[prob.cols]
-        W = prob.lagrangian_hessian(-Hp, fo.lam)
-        Lc, rho = certify(W, fo.J, hessian_scale(W))
-        point = KKTPoint(P, G, fo.lam, fo.stat, fo.cres, f, W, fo.J, Lc is not None)
+        W = la.lagrangian_hessian(prob, -Hp, fo.lam)
+        cert = la.certify(prob, W, fo)
+        point = KKTPoint(P, G, fo.lam, fo.stat, fo.cres, f, W, fo.J, cert is not None)
         converged = fo.stat <= tol and fo.cres <= ctol
         if converged and prob.active and changes < max_changes:
             # an active bound whose multiplier has the wrong sign is released (active set)
@@ -228,18 +213,19 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 mu = 0.0
                 continue
         m = prob.m
-        if Lc is not None:
+        if cert is not None:
             if converged:
                 status = Status.CONVERGED
                 break
-            d = _certified_step(Lc, rho, fo, Gx, m)
+            d = la.newton_step(prob, cert, fo, Gx)
             if d is None:
                 status = Status.NON_FINITE
                 break
             step = _CertifiedStep(fo.stat, W)
         else:
-            # indefinite on the tangent space
-            Y, Z, R1, w, V, ws = _tangent_eigen(fo.J, W, m)
+            # indefinite on the tangent space (dense: rare, far from a maximum)
+            W, J = dense(W), dense(fo.J)
+            Y, Z, R1, w, V, ws = _tangent_eigen(J, W, m)
             if converged:
                 if w[0] / ws >= -opts.curv_tol:
                     status = Status.CONVERGED  # positive semi-definite within tolerance
@@ -264,7 +250,7 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
             # the next iteration's check verifies it (and falls back to full iterations)
             found = (x + d, 1.0)
         else:
-            found = _line_search(prob, x, d, f, Gx, fo, mu)
+            found = _line_search(prob, la, x, d, f, Gx, fo, mu)
         if found is None:
             # at round-off level no merit decrease is measurable: accept if already tiny
             if fo.stat < ROUNDOFF_ACCEPT * tol and fo.cres < ROUNDOFF_ACCEPT * ctol:

@@ -21,7 +21,8 @@ DEFAULT_OPTIONS = {
 
 # options that only some methods read (they are not in DEFAULT_OPTIONS, whose content is recorded
 # in the metadata of force tables)
-EXTRA_OPTIONS = ("light_check", "jac", "ftol")
+EXTRA_OPTIONS = ("light_check", "linalg", "jac", "ftol")
+LINALG = ("banded", "dense")
 
 # ---- Newton: convergence and certification -------------------------------------------------
 # After a full Newton step from a point already this close (stationarity) and certified, the next
@@ -100,6 +101,7 @@ class SolverOptions:
     curv_tol: float = DEFAULT_OPTIONS["curv_tol"]
     eig: bool = DEFAULT_OPTIONS["eig"]
     light_check: bool = True  # newton: gradient-only checks after a certified near step
+    linalg: str = "banded"  # newton: "banded" (O(N) per iteration) or "dense" (the reference)
     jac: str = "2-point"  # slsqp: "2-point" (the paper's recipe) or "exact"
     ftol: float | None = None  # slsqp: None is SLSQP_FTOL_FD or SLSQP_FTOL_EXACT
 
@@ -113,6 +115,9 @@ class SolverOptions:
                 warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=3)
                 continue
             given[k] = v
+        if given.get("linalg", "banded") not in LINALG:
+            raise ValueError(f"options linalg must be one of {list(LINALG)}, "
+                             f"got {given['linalg']!r}")
         if method == "slsqp":
             given.setdefault("tol", SLSQP_TOL)
             given.setdefault("ctol", SLSQP_CTOL)

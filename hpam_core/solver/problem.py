@@ -103,6 +103,34 @@ class ChainProblem:
             J[rows, links + 1, :2] = dirs
         return c, J.reshape(self.m, 3 * N)
 
+    def pattern(self):
+        """The banded KKT index arrays (:class:`.banded.KKTPattern`) of the current active set."""
+        from .banded import kkt_pattern
+
+        return kkt_pattern(self.N, self.d.alpha_deg == 0.0, self.free_h, tuple(self.active))
+
+    def cons_sparse(self, P) -> tuple[np.ndarray, np.ndarray]:
+        """c (m,) in mm and the nonzeros of the Jacobian on the free variables, in the order of
+        :meth:`pattern` (``jrows``, ``jcols``)."""
+        D = np.diff(P, axis=0)
+        c = (np.einsum("ij,ij->i", D, D) - self.L**2) / (2.0 * self.L)
+        DL = D / self.L
+        vals = [np.concatenate([-DL, DL], axis=1).ravel()]
+        if self.active:
+            links = np.array([a[0] for a in self.active])
+            dirs = self._bound_dir[[a[1] for a in self.active]]
+            c = np.concatenate([c, np.einsum("ij,ij->i", D[links, :2], dirs)])
+            vals.append(np.concatenate([-dirs, dirs], axis=1).ravel())
+            return c, np.concatenate(vals)[self.pattern().jkeep]
+        return c, vals[0][self.pattern().jkeep]
+
+    def lagrangian_band(self, Hband: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """H + sum_k lam_k Hess(c_k) in the full lower band (HESS_KD + 1, 3N) (consumed)."""
+        s = lam[: self.N - 1] / self.L
+        Hband[0] += np.repeat(np.concatenate([s, [0.0]]) + np.concatenate([[0.0], s]), 3)
+        Hband[3, : 3 * (self.N - 1)] -= np.repeat(s, 3)
+        return Hband
+
     def violated_bounds(self, P, tol: float = AZIMUTH_TOL) -> list[tuple[int, int]]:
         """Links not held whose azimuth left [0, alpha + pi] (bounds 16), with the nearer side."""
         held = {a[0] for a in self.active}
