@@ -25,6 +25,7 @@ import gymnasium as gym
 import numpy as np
 
 import hpam_robot  # noqa: F401  (registers hpam/Arm-v0)
+from hpam_robot.envs.arm_v0 import DEFAULT_CONTROL_PERIOD_S
 
 
 def evaluate(venv, actions: np.ndarray, target, seed: int) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +59,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--sync", action="store_true", help="SyncVectorEnv instead of Async")
     args = ap.parse_args(argv)
-    kw = {"n_segments": args.segments, "max_episode_seconds": args.seconds}
+    kw = {"n_segments": args.segments,
+          "max_episode_steps": round(args.seconds / DEFAULT_CONTROL_PERIOD_S)}
     probe = gym.make("hpam/Arm-v0", **kw)
     _, info = probe.reset(seed=args.seed)
     target = info["target_m"]

@@ -23,6 +23,7 @@ import numpy as np
 
 import hpam_robot  # noqa: F401  (registers hpam/Worm-v0)
 from hpam_robot.control.gait import TravellingWave
+from hpam_robot.envs.worm_v0 import DEFAULT_CONTROL_PERIOD_S
 
 BASELINE = TravellingWave()  # period 1 s, lag 1/6, duty 1/3, 50 kPa
 
@@ -61,7 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--segments", type=int, default=6)
     args = ap.parse_args(argv)
-    env = gym.make("hpam/Worm-v0", n_segments=args.segments, max_episode_seconds=args.seconds)
+    env = gym.make("hpam/Worm-v0", n_segments=args.segments,
+                   max_episode_steps=round(args.seconds / DEFAULT_CONTROL_PERIOD_S))
     t0 = time.perf_counter()
     res = run_episode(env, BASELINE, args.seed)
     wall = time.perf_counter() - t0

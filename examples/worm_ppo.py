@@ -52,8 +52,10 @@ def main(argv=None) -> int:
     from worm_baseline import BASELINE, run_episode
 
     import hpam_robot  # noqa: F401
+    from hpam_robot.envs.worm_v0 import DEFAULT_CONTROL_PERIOD_S
 
-    kw = {"n_segments": args.segments, "max_episode_seconds": args.seconds}
+    kw = {"n_segments": args.segments,
+          "max_episode_steps": round(args.seconds / DEFAULT_CONTROL_PERIOD_S)}
     venv = make_vec_env(ENV_ID, n_envs=args.envs, seed=args.seed, env_kwargs=kw,
                         vec_env_cls=SubprocVecEnv if args.envs > 1 else None)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True)

@@ -33,6 +33,7 @@ from worm_baseline import BASELINE, gait_action
 
 import hpam_robot  # noqa: F401  (registers hpam/Worm-v0)
 from hpam_robot.control.gait import TravellingWave
+from hpam_robot.envs.worm_v0 import DEFAULT_CONTROL_PERIOD_S
 
 NAMES = ("period_s", "phase_lag", "duty", "pressure_frac")
 LO = np.array([math.log(0.25), 0.0, 0.05, 0.1])
@@ -64,7 +65,6 @@ def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int], *,
     k = venv.num_envs
     n = venv.get_attr("n")[0]
     pmax = venv.get_attr("p_kpa_max")[0]
-    max_steps = venv.get_attr("max_episode_steps")[0]
     out, glide = [], []
     for s in range(0, len(gaits), k):
         g = list(gaits[s:s + k])
@@ -77,7 +77,7 @@ def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int], *,
         ret, gl = np.zeros(k), np.zeros(k)
         alive = np.ones(k, dtype=bool)
         free = np.ones(k, dtype=bool)  # no wall contact at the start of the step
-        for _ in range(max_steps):
+        while alive.any():  # every episode ends: terminated, or truncated by the TimeLimit
             a = np.stack([gait_action(gi, ti, n, pmax) for gi, ti in zip(g, t)])
             _, r, term, trunc, info = venv.step(a)
             ret += np.where(alive, r, 0.0)
@@ -86,8 +86,6 @@ def evaluate(venv: gym.vector.VectorEnv, gaits: list, seeds: list[int], *,
             free = free_now
             alive &= ~(term | trunc)
             t = info["time_s"]
-            if not alive.any():
-                break
         out.extend(ret[:m])
         glide.extend(gl[:m] * venv.get_attr("dt")[0])
     return (np.array(out), np.array(glide)) if with_glide else np.array(out)
@@ -126,7 +124,8 @@ def cem(venv, *, generations: int, population: int, elite: int, seed: int, log=p
 def search_vs_baseline(*, generations=5, population=8, elite=3, n_envs=4, sync=False,
                        seconds=4.0, segments=6, seed=0, held_out=(100, 101, 102), log=print):
     """Run the search, then the baseline and the best gait on the search seed and held-out seeds."""
-    venv = make_vec(n_envs, sync, n_segments=segments, max_episode_seconds=seconds)
+    venv = make_vec(n_envs, sync, n_segments=segments,
+                    max_episode_steps=round(seconds / DEFAULT_CONTROL_PERIOD_S))
     try:
         t0 = time.perf_counter()
         res = cem(venv, generations=generations, population=population, elite=elite,

@@ -6,7 +6,8 @@
 - ``hpam/Arm-v0``: :class:`hpam_robot.envs.arm_v0.ArmEnv`, a reaching arm of h-PAM stages.
 
     import gymnasium, hpam_robot
-    env = gymnasium.make("hpam/Worm-v0", n_segments=4, control_period_s=0.01)
+    env = gymnasium.make("hpam/Worm-v0", n_segments=4, control_period_s=0.01,
+                         max_episode_steps=1000)  # 10 s at 0.01 s
 
 ``gymnasium.make("hpam_robot.envs:hpam/Worm-v0")`` works without importing anything first
 (Gymnasium imports the module before the lookup), and the entry points are plain strings, so the
@@ -21,6 +22,15 @@ ENV_IDS = {
     "hpam/Arm-v0": "hpam_robot.envs.arm_v0:ArmEnv",
 }
 
+MAX_EPISODE_STEPS = {
+    "hpam/Worm-v0": 500,  # 10 s of simulated time at the default control period, 0.02 s
+    "hpam/Arm-v0": 100,  # 2 s at 0.02 s
+}
+"""The registered time limits in env steps: Gymnasium's ``TimeLimit`` truncates an episode after
+this many steps (``spec.max_episode_steps``); ``gymnasium.make(id, max_episode_steps=n)`` or
+``gymnasium.make_vec(id, ..., max_episode_steps=n)`` sets another count. At another control
+period the same simulated time is ``round(seconds / dt)`` steps (``dt``: the env's attribute)."""
+
 
 def register_envs() -> None:
     """Register every hpam env with Gymnasium; ids already registered are left alone."""
@@ -28,9 +38,10 @@ def register_envs() -> None:
 
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point=entry_point)
+            gymnasium.register(id=env_id, entry_point=entry_point,
+                               max_episode_steps=MAX_EPISODE_STEPS[env_id])
 
 
 register_envs()
 
-__all__ = ["ENV_IDS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]

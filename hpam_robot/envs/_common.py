@@ -79,19 +79,6 @@ def cache_info() -> dict:
     return {"tables": len(_TABLES), "curves": len(_CURVES)}
 
 
-def episode_timing(control_period_s, frame_skip, timestep_s: float, max_episode_seconds,
-                   default_period_s: float) -> tuple[int, float, int]:
-    """(frame_skip, dt, max_episode_steps) of an env: physics steps per env step (from
-    ``control_period_s`` or ``frame_skip``, default ``default_period_s``), the env step in s, and
-    the time limit in env steps."""
-    if frame_skip is None and control_period_s is None:
-        control_period_s = default_period_s
-    k = frame_skip_of(control_period_s, frame_skip, timestep_s)
-    dt = k * timestep_s
-    mes = check_number("max_episode_seconds", max_episode_seconds, 0.0, 1e5, lo_open=True)
-    return k, dt, max(1, round(mes / dt))
-
-
 def frame_skip_of(control_period_s, frame_skip, timestep_s: float) -> int:
     """Physics steps per env step from either ``control_period_s`` (a whole multiple of the
     timestep) or ``frame_skip`` (not both)."""
@@ -120,11 +107,19 @@ def action_to_kpa(action, n: int, p_kpa_max: float) -> np.ndarray:
     return 0.5 * p_kpa_max * (np.clip(a, -1.0, 1.0) + 1.0)
 
 
+_GL_FAILURE: list[str] = []
+"""The message of the first failed ``mujoco.Renderer`` start in this process, if any. A second
+attempt after a failed GL start aborts the process (SIGABRT in the GL loader), so every later
+render raises the first error again instead of trying; the failure is the process's (its GL
+platform), not one env's."""
+
+
 class OffscreenRenderer:
     """A lazily created ``mujoco.Renderer`` with a free camera aimed at a point.
 
     Nothing is allocated until the first :meth:`render`. Headless machines need ``MUJOCO_GL=egl``
-    (or ``osmesa``) in the environment before ``mujoco`` is first imported.
+    (or ``osmesa``) in the environment before ``mujoco`` is first imported. If the renderer
+    cannot start, that RuntimeError is raised by this and every later render of the process.
     """
 
     def __init__(self, model, width: int, height: int, *, distance: float, azimuth: float,
@@ -145,16 +140,19 @@ class OffscreenRenderer:
         import mujoco
 
         if self._renderer is None:
-            vis = self.model.vis.global_
-            vis.offwidth = max(int(vis.offwidth), self.width)
-            vis.offheight = max(int(vis.offheight), self.height)
-            try:
-                self._renderer = mujoco.Renderer(self.model, self.height, self.width)
-            except Exception as exc:  # no GL context: say how to get one
-                raise RuntimeError(
-                    f"cannot create a MuJoCo offscreen renderer ({exc}); on a headless machine "
-                    f"set MUJOCO_GL=egl (or osmesa) before mujoco is first imported"
-                ) from exc
+            with _LOCK:
+                if _GL_FAILURE:  # a second GL start would abort the process
+                    raise RuntimeError(_GL_FAILURE[0])
+                vis = self.model.vis.global_
+                vis.offwidth = max(int(vis.offwidth), self.width)
+                vis.offheight = max(int(vis.offheight), self.height)
+                try:
+                    self._renderer = mujoco.Renderer(self.model, self.height, self.width)
+                except Exception as exc:  # no GL context: say how to get one
+                    _GL_FAILURE.append(
+                        f"cannot create a MuJoCo offscreen renderer ({exc}); on a headless "
+                        f"machine set MUJOCO_GL=egl (or osmesa) before mujoco is first imported")
+                    raise RuntimeError(_GL_FAILURE[0]) from exc
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE
             cam.distance, cam.azimuth, cam.elevation = self.distance, self.azimuth, self.elevation

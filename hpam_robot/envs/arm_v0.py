@@ -108,7 +108,10 @@ class ArmEnv(MuscleEnv):
       ``"muscle_speed"`` (a muscle length changing faster than ``max_muscle_speed_m_s``),
       ``"muscle_length"`` (a muscle stretched 5 % past h_max or contracted past 95 %),
       ``"plate_position"`` (a plate or the tip more than 1.1 L from the base); else ``""``.
-    - ``truncated`` once ``max_episode_seconds`` of simulated time have passed.
+    - ``truncated`` by Gymnasium's ``TimeLimit`` after ``max_episode_steps`` env steps: 100 as
+      registered (2 s at the default control period of 0.02 s; ``spec.max_episode_steps``);
+      ``gymnasium.make("hpam/Arm-v0", max_episode_steps=n)`` (or ``make_vec``) sets another
+      count. The env itself never truncates (``ArmEnv()`` built directly has no time limit).
 
     ## Info
 
@@ -135,7 +138,6 @@ class ArmEnv(MuscleEnv):
     | target_sampling        | "reachable"   | "reachable" or "fixed" |
     | target_m               | None          | the fixed target (3,) m, within 1.1 L of the base; required by "fixed" |
     | target_settle_s        | 0.3           | settling time of a reachable target (s), in (0, 10] |
-    | max_episode_seconds    | 2.0           | simulated seconds before truncation, in (0, 1e5] |
     | distance_reward_weight | 100.0         | per m, in [0, 1e6] |
     | success_radius_m       | 0.003         | in (0, 1] |
     | success_bonus          | 1.0           | per step, in [0, 1e6] |
@@ -183,7 +185,6 @@ class ArmEnv(MuscleEnv):
         target_sampling: str = "reachable",
         target_m=None,
         target_settle_s: float = 0.3,
-        max_episode_seconds: float = 2.0,
         distance_reward_weight: float = 100.0,
         success_radius_m: float = 0.003,
         success_bonus: float = 1.0,
@@ -203,7 +204,7 @@ class ArmEnv(MuscleEnv):
             design=design, config=arm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
-            max_episode_seconds=max_episode_seconds, pressure_cost_weight=pressure_cost_weight,
+            pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)
         config = self.config
         self.distance_reward_weight = _common.check_number(

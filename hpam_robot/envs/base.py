@@ -2,10 +2,13 @@
 :class:`~hpam_robot.robots.base.MuscleRobot` (in the manner of Gymnasium's ``MujocoEnv``).
 
 The base owns the robot's config (a ``*_config`` argument plus overrides), the timing (physics
-steps per env step, ``dt``, the time limit in steps), the robot itself (force table and curves
+steps per env step and ``dt``), the robot itself (force table and curves
 from the process-wide cache of :mod:`._common`), action -> commanded pressure (kPa), the step
 (command, ``frame_skip`` physics steps, failure checks, clipping of a failed observation), the
-pressure cost, reset options, rendering and closing. A subclass sets ``robot_class`` and
+pressure cost, reset options, rendering and closing. The time limit is not the env's: the ids are
+registered with a step count (:data:`hpam_robot.envs.MAX_EPISODE_STEPS`) and Gymnasium's
+``TimeLimit`` truncates (``gymnasium.make(id, max_episode_steps=n)`` sets another count); an env
+built directly from its class never truncates. A subclass sets ``robot_class`` and
 supplies what is its own: :meth:`MuscleEnv._reset_robot` (the starting state),
 :meth:`MuscleEnv._observe` (after the physics steps), :meth:`MuscleEnv._robot_failure`,
 :meth:`MuscleEnv._outcome` (observation, reward, info) and the camera.
@@ -57,7 +60,6 @@ class MuscleEnv(gym.Env):
         valve_tau_s: float,
         table_resolution: dict | None,
         curve_resolution: CurveResolution | None,
-        max_episode_seconds: float,
         pressure_cost_weight: float,
         render_mode: str | None,
         width: int,
@@ -72,9 +74,11 @@ class MuscleEnv(gym.Env):
         self.config = (config or ccls()).with_(design=self.design, **changes)
         self.width, self.height = _common.check_render_args(
             render_mode, self.metadata["render_modes"], width, height)
-        self.frame_skip, self.dt, self.max_episode_steps = _common.episode_timing(
-            control_period_s, frame_skip, self.config.timestep_s, max_episode_seconds,
-            self.default_control_period_s)
+        if frame_skip is None and control_period_s is None:
+            control_period_s = self.default_control_period_s
+        self.frame_skip = _common.frame_skip_of(control_period_s, frame_skip,
+                                                self.config.timestep_s)
+        self.dt = self.frame_skip * self.config.timestep_s
         self.valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
         self.pressure_cost_weight = _common.check_number(
             "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
@@ -88,7 +92,6 @@ class MuscleEnv(gym.Env):
         self._curve_resolution = curve_resolution or CurveResolution()
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
-        self._steps = 0
 
     # ---- the robot (the long work: table, curves, compiling) -----------------------------------
     def _build_robot(self) -> None:
@@ -174,7 +177,6 @@ class MuscleEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = self._check_options(options)
-        self._steps = 0
         self._command[:] = 0.0
         return self._reset_robot(options)
 
@@ -183,16 +185,13 @@ class MuscleEnv(gym.Env):
         self._command[:] = cmd
         self.robot.set_pressures(cmd)
         self.robot.step(self.frame_skip)
-        self._steps += 1
         self._observe()
         reason = self._failure()
         obs, reward, info = self._outcome(cmd, reason)
         if reason:
             obs = np.clip(np.nan_to_num(obs, nan=0.0, posinf=0.0, neginf=0.0),
                           self.observation_space.low, self.observation_space.high)
-        terminated = bool(reason)
-        truncated = not terminated and self._steps >= self.max_episode_steps
-        return obs, reward, terminated, truncated, info
+        return obs, reward, bool(reason), False, info  # the time limit: Gymnasium's TimeLimit
 
     def render(self):
         if self.render_mode is None:

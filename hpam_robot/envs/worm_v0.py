@@ -94,7 +94,8 @@ class WormEnv(MuscleEnv):
 
     Relaxed and at rest, pressures 0, then each muscle compressed by a uniform random amount in
     [0, ``reset_noise_m``] m (the lid extensions; from the env's seeded ``np_random``). The same
-    seed and the same actions give bit-identical observations.
+    seed and the same actions give bit-identical observations. ``reset`` takes no options (any
+    key raises ValueError).
 
     ## Episode End
 
@@ -104,8 +105,10 @@ class WormEnv(MuscleEnv):
       ``max_lid_speed_m_s``), ``"muscle_length"`` (a muscle stretched 5 % past h_max or contracted
       past 95 %), ``"left_pipe"`` (a lid face beyond an end of the pipe). Otherwise the reason is
       ``""``.
-    - ``truncated`` once ``max_episode_seconds`` of simulated time have passed (an internal time
-      limit, in simulated seconds so it does not change with the control period).
+    - ``truncated`` by Gymnasium's ``TimeLimit`` after ``max_episode_steps`` env steps: 500 as
+      registered (10 s at the default control period of 0.02 s; ``spec.max_episode_steps``);
+      ``gymnasium.make("hpam/Worm-v0", max_episode_steps=n)`` (or ``make_vec``) sets another
+      count. The env itself never truncates (``WormEnv()`` built directly has no time limit).
 
     ## Info
 
@@ -133,7 +136,6 @@ class WormEnv(MuscleEnv):
     | valve_tau_s              | 0.05           | valve time constant (s), in [0, 10] |
     | table_resolution         | None           | dict of ``get_table`` keys (p_kpa_max, n_p, n_eps, p_scale_kpa); None: the shipped default |
     | curve_resolution         | None           | :class:`CurveResolution` of the per-step lookup |
-    | max_episode_seconds      | 10.0           | simulated seconds before truncation, in (0, 1e5] |
     | forward_reward_weight    | 1.0            | in [0, 1e6] |
     | pressure_cost_weight     | 0.5            | mm per muscle-second at full pressure, in [0, 1e6] |
     | reset_noise_m            | 5e-4           | max initial compression of each muscle (m), in [0, 0.2 h_max] |
@@ -182,7 +184,6 @@ class WormEnv(MuscleEnv):
         valve_tau_s: float = 0.05,
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
-        max_episode_seconds: float = 10.0,
         forward_reward_weight: float = 1.0,
         pressure_cost_weight: float = 0.5,
         reset_noise_m: float = 5e-4,
@@ -204,7 +205,7 @@ class WormEnv(MuscleEnv):
             design=design, config=worm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
-            max_episode_seconds=max_episode_seconds, pressure_cost_weight=pressure_cost_weight,
+            pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)
         config = self.config
         self.forward_reward_weight = _common.check_number(

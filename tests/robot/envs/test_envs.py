@@ -15,7 +15,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hpam_robot  # noqa: F401  (registers the envs)
 from hpam_robot.control.gait import TravellingWave
-from hpam_robot.envs import ENV_IDS, _common, register_envs
+from hpam_robot.envs import ENV_IDS, MAX_EPISODE_STEPS, _common, register_envs
 from hpam_robot.robots.worm import WormConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -131,10 +131,49 @@ def test_instability_terminates_with_reason_and_a_valid_observation(env_id, tmp_
 
 @pytest.mark.parametrize("env_id", [WORM, ARM])
 def test_time_limit_truncates(env_id):
-    env = gym.make(env_id, **SMALL[env_id], max_episode_seconds=0.02)  # 4 steps of 5 ms
+    env = gym.make(env_id, **SMALL[env_id], max_episode_steps=4)
+    assert env.spec.max_episode_steps == 4
     env.reset(seed=0)
     flags = [env.step(env.action_space.sample())[2:4] for _ in range(4)]
     assert flags == [(False, False)] * 3 + [(False, True)]
+    env.reset(seed=1)  # the count starts again
+    assert [env.step(env.action_space.sample())[3] for _ in range(4)] == [False] * 3 + [True]
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_the_registered_step_count_is_the_time_limit(env_id):
+    """Gymnasium's TimeLimit owns the limit: the registered count (10 s / 2 s at 0.02 s per
+    step), in the spec; the env itself never truncates."""
+    assert gym.spec(env_id).max_episode_steps == MAX_EPISODE_STEPS[env_id] == {
+        WORM: 500, ARM: 100}[env_id]
+    env = gym.make(env_id, n_segments=1 if env_id == ARM else 2)
+    assert env.spec.max_episode_steps == MAX_EPISODE_STEPS[env_id]
+    u = env.unwrapped
+    assert MAX_EPISODE_STEPS[env_id] * u.dt == pytest.approx({WORM: 10.0, ARM: 2.0}[env_id])
+    assert not hasattr(u, "max_episode_steps")
+    env.close()
+
+
+def test_max_episode_steps_of_make_wins_over_the_registered_count():
+    env = gym.make(ARM, **SMALL[ARM], max_episode_steps=300)
+    assert env.spec.max_episode_steps == 300
+    env.reset(seed=0)
+    truncs = [env.step(-np.ones(3))[3] for _ in range(300)]
+    assert truncs.index(True) == 299  # not at the registered 100
+    unwrapped = env.unwrapped  # no limit of its own
+    assert not any(unwrapped.step(-np.ones(3))[3] for _ in range(5))
+
+
+def test_make_vec_honours_the_registered_and_a_given_step_count():
+    for given, expect in ((None, MAX_EPISODE_STEPS[ARM]), (7, 7)):
+        kw = {} if given is None else {"max_episode_steps": given}
+        venv = gym.make_vec(ARM, num_envs=2, vectorization_mode="sync", n_segments=1,
+                            frame_skip=1, **kw)
+        venv.reset(seed=0)
+        a = -np.ones((2, 3))
+        truncs = [venv.step(a)[3].copy() for _ in range(expect)]
+        assert not np.any(truncs[:-1]) and np.all(truncs[-1])
+        venv.close()
 
 
 def test_worm_reward_terms():
@@ -161,7 +200,7 @@ def test_worm_baseline_gait_earns_a_positive_return():
     """The forward reward measures crawling: a head-to-tail wave earns, a tail-to-head one loses."""
     rets = []
     for lag in (1 / 3, -1 / 3):
-        env = gym.make(WORM, n_segments=3, max_episode_seconds=1.5)
+        env = gym.make(WORM, n_segments=3, max_episode_steps=75)  # 1.5 s
         env.reset(seed=0)
         g, t, ret, done = TravellingWave(phase_lag=lag), 0.0, 0.0, False
         while not done:
@@ -201,7 +240,6 @@ def test_arm_target_reward_and_success():
     (WORM, {"valve_tau_s": -1.0}, "valve_tau_s"),
     (WORM, {"design": "nope"}, "design"),
     (WORM, {"pipe_radius_m": 0.01}, "pipe_radius_m"),
-    (WORM, {"max_episode_seconds": 0}, "max_episode_seconds"),
     (WORM, {"render_mode": "human"}, "render_mode"),
     (WORM, {"table_resolution": {"n_q": 3}}, "n_q"),
     (ARM, {"n_segments": 17}, "n_segments"),
@@ -214,6 +252,15 @@ def test_bad_arguments_raise_value_error_naming_them(env_id, kwargs, name):
     env_cls = gym.envs.registration.load_env_creator(gym.spec(env_id).entry_point)
     with pytest.raises(ValueError, match=name):
         env_cls(**kwargs)  # not gym.make: it wraps render_mode="human" instead of passing it
+
+
+@pytest.mark.parametrize("env_id", [WORM, ARM])
+def test_unknown_reset_options_raise_value_error(env_id):
+    env = gym.make(env_id, **SMALL[env_id])
+    with pytest.raises(ValueError, match="reset options: unknown keys \\['bogus'\\]"):
+        env.reset(seed=0, options={"bogus": 1})
+    obs, _ = env.reset(seed=0, options={})  # none given: fine
+    assert env.observation_space.contains(obs)
 
 
 @pytest.mark.parametrize("env_id", [WORM, ARM])
@@ -289,6 +336,41 @@ def test_render_rgb_array():
     res = subprocess.run([sys.executable, "-c", _RENDER_SCRIPT], env=_egl_env(),
                          capture_output=True, text=True, timeout=120, check=False)
     assert res.returncode == 0 and "RENDER-OK" in res.stdout, res.stderr[-2000:]
+
+
+_NO_GL_SCRIPT = textwrap.dedent("""
+    import gymnasium as gym
+    import hpam_robot
+    errors = []
+    for env_id, kw in (("hpam/Arm-v0", {"n_segments": 1}), ("hpam/Worm-v0", {"n_segments": 2})):
+        env = gym.make(env_id, render_mode="rgb_array", width=32, height=32, **kw)
+        env.reset(seed=0)
+        for _ in range(2):
+            try:
+                env.render()
+            except RuntimeError as exc:
+                errors.append(str(exc))
+            else:
+                print("RENDERED")  # a GL platform after all: nothing to check
+        env.close()
+    assert len(set(errors)) <= 1 and (not errors or "MUJOCO_GL=egl" in errors[0]), errors
+    print("ERRORS", len(errors))
+""")
+
+
+def test_a_failed_gl_start_raises_the_same_error_again_without_aborting():
+    """Without MUJOCO_GL (and no display), the first render fails; a second attempt would
+    abort the process (SIGABRT), so every later render, of this env or another, raises the
+    first error again."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY",
+                                                          "PYOPENGL_PLATFORM")}
+    env["PYTHONPATH"] = str(ROOT)
+    res = subprocess.run([sys.executable, "-c", _NO_GL_SCRIPT], env=env, capture_output=True,
+                         text=True, timeout=120, check=False)
+    assert res.returncode == 0, res.stderr[-2000:]
+    if "RENDERED" in res.stdout:
+        pytest.skip("this machine renders without MUJOCO_GL")
+    assert "ERRORS 4" in res.stdout
 
 
 @pytest.mark.parametrize("floor_friction, glides", [(0.0, True), (0.6, False)])
