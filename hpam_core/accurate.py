@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 from .design import MuscleDesign
 from .solver import ConvergenceError, solve
+from .solver.problem import resample_chain
 
 
 @dataclass(frozen=True)
@@ -43,10 +44,12 @@ def richardson(
     *,
     eps: float | None = None,
     n_joints: tuple[int, int] = (31, 61),
+    options: dict | None = None,
 ) -> ExtrapolatedResult:
     """Maximum contraction (no height given) or the force at a height, extrapolated in N.
 
-    ``n_joints``: two joint counts (the second about twice the first in links is best).
+    ``n_joints``: two joint counts (the second about twice the first in links is best); the
+    finer solve starts from the coarser solution, resampled. ``options``: solver options.
     Raises ValueError for designs with fiber bending, ConvergenceError if a solve fails.
     """
     if design.has_bending:
@@ -58,7 +61,8 @@ def richardson(
         raise ValueError(f"n_joints must be two increasing counts >= 3, got {n_joints}")
     res = []
     for n in n_joints:
-        r = solve(design.with_(n_joints=n), p_kpa, h_mm, eps=eps)
+        x0 = resample_chain(res[-1].joints, n) if res else None
+        r = solve(design.with_(n_joints=n), p_kpa, h_mm, eps=eps, x0=x0, options=options)
         if not r.success:
             raise ConvergenceError(f"richardson: solve at N={n} failed: {r.message}", r)
         res.append(r)

@@ -135,7 +135,7 @@ def _merit(prob: ChainProblem, x: np.ndarray, mu: float) -> tuple[float, np.ndar
     g = prob.value(x)
     if not np.isfinite(g):
         return g, None
-    c, _ = prob.cons(prob.joints(x))
+    c = prob.cons_values(prob.joints(x))
     return g + mu * np.sum(np.abs(c)), c
 
 

@@ -11,6 +11,7 @@ the plane y = 0).
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -84,6 +85,16 @@ class ChainProblem:
         self.nfev += 1
         f, _, _ = objective(self.joints(x), self.d, self.p_mpa, 0)
         return -float(f)
+
+    def cons_values(self, P) -> np.ndarray:
+        """c (m,) in mm: link lengths, then the active bounds (no Jacobian)."""
+        D = np.diff(P, axis=0)
+        c = (np.einsum("ij,ij->i", D, D) - self.L**2) / (2.0 * self.L)
+        if self.active:
+            links = np.array([a[0] for a in self.active])
+            dirs = self._bound_dir[[a[1] for a in self.active]]
+            c = np.concatenate([c, np.einsum("ij,ij->i", D[links, :2], dirs)])
+        return c
 
     def cons(self, P) -> tuple[np.ndarray, np.ndarray]:
         """c (m,) in mm and the full Jacobian (m, 3N): link lengths, then the active bounds."""
@@ -186,6 +197,12 @@ def azimuth_violations(design: MuscleDesign, P: np.ndarray, tol: float = AZIMUTH
 def initial_shape(design: MuscleDesign, h_mm: float) -> np.ndarray:
     """A feasible-ish (N, 3) start at height h: the straight fiber compressed to h and bulged
     radially (a sine profile) until its length is the fiber's, resampled at equal arc length."""
+    return _initial_shape(design, float(h_mm)).copy()
+
+
+@functools.lru_cache(maxsize=256)
+def _initial_shape(design: MuscleDesign, h_mm: float) -> np.ndarray:
+    # cached: a maximum-contraction solve always starts at guess_h_min (pressure-independent)
     N = design.n_joints
     a = design.alpha_rad
     r = design.r_mm
@@ -208,7 +225,9 @@ def initial_shape(design: MuscleDesign, h_mm: float) -> np.ndarray:
     c = line + bb * bump
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(c, axis=0), axis=1))])
     t = np.linspace(0.0, arc[-1], N)
-    return np.stack([np.interp(t, arc, c[:, j]) for j in range(3)], -1)
+    out = np.stack([np.interp(t, arc, c[:, j]) for j in range(3)], -1)
+    out.setflags(write=False)
+    return out
 
 
 def resample_chain(P: np.ndarray, n_joints: int) -> np.ndarray:
