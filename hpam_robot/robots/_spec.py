@@ -10,6 +10,10 @@ from hpam_core.atomic import atomic_write
 
 from ..actuation.plugin import xml_full_precision
 
+SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
+"""solimp of the robots' stiff constraints (fiber limits, contacts, equalities): impedance 0.99
+-> 0.999 over a 0.1 mm transition, so they act as nearly hard constraints."""
+
 
 def new_spec(name: str, timestep_s: float, gravity) -> mujoco.MjSpec:
     """An empty MjSpec with the robots' options: explicit Euler (forces are computed outside the

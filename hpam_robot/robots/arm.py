@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 
 from .._validate import check_range as _check
 from ..actuation.bank import CurveResolution, ForceLookup, MuscleCurves
-from ._spec import new_spec, write_spec
+from ._spec import SOLIMP, new_spec, write_spec
 from .base import MuscleRobot, RobotConfig
 
 ARM_TIMESTEP_S = 1e-4
@@ -133,7 +133,6 @@ class ArmConfig(RobotConfig):
         return self.n_segments * self.pitch_m + 0.5 * self.plate_thickness_m
 
 
-_SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
 
 
 def muscle_angles() -> NDArray:
@@ -217,7 +216,7 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
     for k in range(n):
         for i in range(N_PER_SEGMENT):
             ten = spec.add_tendon(name=muscle_name(k, i), limited=True, range=[0.0, h],
-                                  solref_limit=[tc, 1.0], solimp_limit=_SOLIMP,
+                                  solref_limit=[tc, 1.0], solimp_limit=SOLIMP,
                                   rgba=[0.9, 0.5, 0.2, 0.6], width=0.6 * c.r_m)
             ten.wrap_site(f"plate{k}_out{i}")
             ten.wrap_site(f"plate{k + 1}_in{i}")

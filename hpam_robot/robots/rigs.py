@@ -23,8 +23,7 @@ from hpam_core import MuscleDesign
 
 from .. import units
 from ..actuation.bank import MuscleBank, MuscleCurves
-
-_SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
+from ._spec import SOLIMP, new_spec
 
 
 def muscle_rig_spec(
@@ -51,13 +50,7 @@ def muscle_rig_spec(
     t = 0.004
     tc = 2.0 * timestep_s
     axis = np.array([0.0, 0.0, -1.0]) if vertical else np.array([1.0, 0.0, 0.0])
-    spec = mujoco.MjSpec()
-    spec.modelname = "hpam_muscle_rig"
-    spec.option.timestep = timestep_s
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_EULER
-    spec.option.gravity = [0.0, 0.0, -9.81] if gravity else [0.0, 0.0, 0.0]
-    spec.option.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    spec.compiler.autolimits = True
+    spec = new_spec("hpam_muscle_rig", timestep_s, [0.0, 0.0, -9.81] if gravity else [0.0] * 3)
     w = spec.worldbody
     w.add_site(name="fixed", pos=[0, 0, 0])
     body = w.add_body(name="lid", pos=list((h + 0.5 * t) * axis))
@@ -67,7 +60,7 @@ def muscle_rig_spec(
                   [0.5 * t, r, r], mass=lid_mass_kg + load_kg, contype=0, conaffinity=0)
     body.add_site(name="moving", pos=list(-0.5 * t * axis))
     ten = spec.add_tendon(name="muscle", limited=True, range=[0.0, h], solref_limit=[tc, 1.0],
-                          solimp_limit=_SOLIMP)
+                          solimp_limit=SOLIMP)
     ten.wrap_site("fixed")
     ten.wrap_site("moving")
     act = spec.add_actuator(name="muscle", target="muscle", trntype=mujoco.mjtTrn.mjTRN_TENDON)
@@ -79,7 +72,7 @@ def muscle_rig_spec(
         d[0] = -hold_eps * h  # slide coordinate = extension beyond h_max
         eq.data = d
         eq.solref = [tc, 1.0]
-        eq.solimp = _SOLIMP
+        eq.solimp = SOLIMP
     return spec
 
 

@@ -61,7 +61,7 @@ from numpy.typing import NDArray
 from .. import units
 from .._validate import check_range as _check
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleCurves
-from ._spec import new_spec, write_spec
+from ._spec import SOLIMP, new_spec, write_spec
 from .base import MuscleRobot, RobotConfig
 
 DEFAULT_TIMESTEP_S = 1e-4
@@ -179,7 +179,6 @@ class WormConfig(RobotConfig):
         return self.limit_timeconst_s or max(DEFAULT_LIMIT_TIMECONST_S, 2.0 * self.timestep_s)
 
 
-_SOLIMP = [0.99, 0.999, 1e-4, 0.5, 2.0]
 _WALL_BIT = 2  # pads: contype = _WALL_BIT, walls: conaffinity = _WALL_BIT; nothing else collides
 
 
@@ -248,7 +247,7 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
                 conaffinity=_WALL_BIT,
                 friction=[c.friction, 0.005, 0.0001],
                 solref=[tc, 1.0],
-                solimp=_SOLIMP,
+                solimp=SOLIMP,
                 condim=3 if c.friction > 0 else 1,
                 rgba=[0.7, 0.7, 0.75, 0.25],
                 group=1,
@@ -295,14 +294,14 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
                             size=[rho, 0, 0], pos=[(r - rho) * v for v in u], mass=m_pad,
                             contype=_WALL_BIT, conaffinity=0,
                             friction=[c.friction, 0.005, 0.0001], solref=[tc, 1.0],
-                            solimp=_SOLIMP, condim=3 if c.friction > 0 else 1,
+                            solimp=SOLIMP, condim=3 if c.friction > 0 else 1,
                             rgba=[0.1, 0.7, 0.3, 1])
         lids.append(lid)
         parent = lid
     # --- muscles: tendons, limits, actuators, waist equalities ---------------------------------
     for k in range(n):
         ten = spec.add_tendon(name=f"muscle{k}", limited=True, range=[0.0, h],
-                              solref_limit=[tc, 1.0], solimp_limit=_SOLIMP,
+                              solref_limit=[tc, 1.0], solimp_limit=SOLIMP,
                               rgba=[0.9, 0.3, 0.1, 1], width=0.002)
         ten.wrap_site(f"lid{k}_front")
         ten.wrap_site(f"lid{k + 1}_rear")
@@ -312,7 +311,7 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
         d[1] = 0.5  # waist displacement = half the muscle's extension: the midpoint
         eq.data = d
         eq.solref = [tc, 1.0]
-        eq.solimp = _SOLIMP
+        eq.solimp = SOLIMP
     if c.floor_friction > 0:  # weight on the floor: world-frame Coulomb friction of each lid
         g = math.sqrt(sum(v * v for v in c.gravity))
         for k in range(n + 1):
