@@ -1,7 +1,8 @@
 """Logging cost (issue 7): a default worm run with a Rerun recording at 30 frames per simulated
 second (meshes and fibers included) against the same run without, in one process.
 
-Targets: <= 0.5 ms per recorded frame and <= 25 % of the run.
+Targets: <= 0.5 ms per recorded frame and <= 25 % of the run. The recorder streams: it writes
+every simulated second inside the loop ('in-loop'), and the rest at close.
 
     python benchmarks/bench_recording.py [--duration 10]
 """
@@ -61,8 +62,8 @@ def main(argv=None) -> int:
                 frames = size = 0
                 t_close = 0.0
                 if rec is not None:
-                    frames = len(rec.rec._cols["t"])
                     path = rec.rec.close()
+                    frames = rec.rec.frames_written
                     t_close = time.perf_counter() - t1
                     size = path.stat().st_size
                 wall = time.perf_counter() - t0

@@ -1,4 +1,5 @@
-"""Rerun recordings of one muscle's deformation (the paper's Fig. 8 as an animation).
+"""Rerun recordings of one muscle's deformation (the paper's Fig. 8 as an animation), in the
+robot recordings' conventions: metres, the ``sim_time`` timeline, a blueprint.
 
 A recording is written to a temporary file beside the target and renamed when complete, so an
 interrupted run never leaves a half-written ``.rrd``. Rerun is imported here only, and only
@@ -17,6 +18,9 @@ from .atomic import atomic_target, check_file_target
 from .geometry import fiber_strips, surface_mesh
 from .sweep import SweepResult
 
+MM_TO_M = 1e-3  # the recordings' 3D unit is the metre, as the robot recordings' (MuJoCo's)
+TIMELINE = "sim_time"  # the one timeline of every hpam recording (s)
+SWEEP_FRAME_S = 1.0 / 30.0  # a sweep's frames are played at 30 per second on that timeline
 
 @contextlib.contextmanager
 def atomic_recording(path: str | os.PathLike, application_id: str = "hpam"):
@@ -55,24 +59,42 @@ def log_muscle(rec, entity: str, joints: np.ndarray, n_fibers: int, *, n_around:
 
 
 def record_sweep(s: SweepResult, path: str | os.PathLike) -> Path:
-    """Write a recording of a sweep kept with ``keep_joints=True``: one frame per height on the
-    ``frame`` timeline (relaxed first, then decreasing height), the muscle's surface and braid,
-    and eps, force (N), r_max (mm) and volume (cm^3) as plots. Returns the path."""
+    """Write a recording of a sweep kept with ``keep_joints=True``. Returns the path.
+
+    Frame i (the relaxed muscle first, then decreasing height) is placed at ``sim_time`` =
+    i / 30 s: a quasi-static sweep has no time of its own, and this plays it as an animation on
+    the timeline the robot recordings use. Logged: the muscle's surface and braid under
+    ``muscle`` (metres, z up), and as plots ``plots/eps``, ``plots/force_n`` (N),
+    ``plots/r_max_m`` (m) and ``plots/volume_m3`` (m^3), with a blueprint showing the 3D view
+    beside them. Written atomically (complete or absent)."""
     import rerun as rr
+    import rerun.blueprint as rrb
 
     if s.joints is None:
         raise ValueError("record_sweep needs a sweep run with keep_joints=True")
     d = s.design
     frames = [(0.0, 0.0, d.r_mm, float("nan"), d.relaxed_joints())]
     frames += list(zip(s.eps, s.force_n, s.r_max_mm, s.volume_mm3, s.joints))
+    plots = {"eps": "contraction", "force_n": "force (N)", "r_max_m": "largest radius (m)",
+             "volume_m3": "volume (m^3)"}
     with atomic_recording(path) as rec:
+        rec.send_blueprint(rrb.Blueprint(
+            rrb.Horizontal(
+                rrb.Spatial3DView(origin="muscle", name="muscle"),
+                rrb.Vertical(*[rrb.TimeSeriesView(origin=f"plots/{k}", name=name)
+                               for k, name in plots.items()]),
+                column_shares=[3, 2]),
+            rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+            collapse_panels=False))
         rec.log("muscle", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for k, name in plots.items():
+            rec.log(f"plots/{k}", rr.SeriesLines(names=name), static=True)
         for i, (e, F, rm, V, P) in enumerate(frames):
-            rec.set_time("frame", sequence=i)
-            log_muscle(rec, "muscle", P, d.n_fibers)
+            rec.set_time(TIMELINE, duration=i * SWEEP_FRAME_S)
+            log_muscle(rec, "muscle", P, d.n_fibers, scale=MM_TO_M)
             rec.log("plots/eps", rr.Scalars(float(e)))
             if i:
                 rec.log("plots/force_n", rr.Scalars(float(F)))
-                rec.log("plots/volume_cm3", rr.Scalars(float(V) / 1e3))
-            rec.log("plots/r_max_mm", rr.Scalars(float(rm)))
+                rec.log("plots/volume_m3", rr.Scalars(float(V) * MM_TO_M**3))
+            rec.log("plots/r_max_m", rr.Scalars(float(rm) * MM_TO_M))
     return Path(path)

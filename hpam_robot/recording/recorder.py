@@ -1,32 +1,38 @@
 """Opt-in Rerun recordings of any simulation loop driven by a :class:`MuscleBank`.
 
-What a recording holds (entity paths):
+What a recording holds (entity paths; every name comes from the MuJoCo model):
 
-- ``world/static``: the geoms welded to the world (the pipe), logged once, static;
-- ``world/bodies``: every other body's geoms as boxes/cylinders/spheres/capsules, per frame;
-- ``world/frames/<body>``: each moving body's transform (position, orientation) with its axes;
-- ``world/muscles/surface``: all muscles' rubber surfaces as one mesh, interpolated from a
-  :class:`hpam_core.shapes.ShapeTable` at each muscle's contraction and pressure, placed between
-  the two sites of its tendon; ``world/muscles/fibers``: their braids (both directions) as line
-  strips;
-- ``muscles/<k>/eps``, ``/pressure_kpa``, ``/command_kpa``, ``/force_n``: scalars on the
-  ``sim_time`` timeline (s);
+- ``world/bodies/<body>``: each body with drawn geoms, its pose a ``Transform3D`` (static for
+  bodies welded to the world, per frame otherwise), and under it ``world/bodies/<body>/<geom>``
+  each geom in the body frame (static) (:mod:`.scene`);
+- ``world/muscles/<tendon>``: each muscle's frame (origin at its tendon's first site, z along the
+  tendon), and under it ``/surface``, the rubber surface (Mesh3D), and ``/fibers``, the braid
+  (both directions, LineStrips3D), interpolated from a :class:`hpam_core.shapes.ShapeTable` at
+  the muscle's contraction and pressure, stretched to the tendon's length;
+- ``muscles/force_n``, ``muscles/pressure_kpa``, ``muscles/command_kpa``, ``muscles/eps``: one
+  series per muscle, named after its tendon, one colour per muscle (the command thinner);
+- ``actions`` (one series per action component) and ``reward``, logged at every step given to
+  :meth:`SimRecorder.log_step` (the Gymnasium wrapper gives each one); ``world/target`` when given.
 
-Frames are buffered as arrays and written at the end with ``send_columns`` (what never changes,
-triangle indices, sizes and colours, is logged once as static), so a frame costs a few array
-operations in the simulation loop.
-- ``actions/<i>``, ``reward`` when given; ``world/target`` when given.
+All on the ``sim_time`` timeline (s). A blueprint shows the 3D view beside the plots (forces,
+pressures, contractions, actions and reward), panels expanded, the ``sim_time`` timeline
+selected.
 
-A blueprint puts the 3D view beside the plots. Nothing of this exists unless a recorder is made:
-the simulation itself never computes a shape. The file is written atomically (a temporary file
-renamed when the recorder closes).
+Streaming: frames are buffered as arrays and sent as columns (``send_columns``) every
+``flush_every_s`` of simulated time (default 1 s), then flushed to the file, so a crash or a
+forgotten :meth:`close` loses at most the last ``flush_every_s`` of simulated time and the file
+is readable up to there (Rerun skips an incomplete last message). Memory holds one such chunk,
+not the episode. The path is checked when the recorder is made (a directory, a wrong suffix or
+an unwritable place is a ``ValueError`` then, not after the run). Nothing of this exists unless
+a recorder is made: the simulation itself never computes a shape.
 
-Units: the 3D scene in metres (as MuJoCo), shapes from the tables in mm (converted by
-:mod:`hpam_robot.units`), time in s.
+Units: metres (as MuJoCo) in the 3D scene, s, N, kPa; shapes from the tables in mm (converted by
+:mod:`hpam_robot.units`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 from pathlib import Path
 
@@ -34,46 +40,97 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from hpam_core.atomic import check_file_target
 from hpam_core.geometry import fiber_strips, surface_mesh, surface_vertices
-from hpam_core.recording import atomic_recording
+from hpam_core.recording import TIMELINE
 from hpam_core.shapes import shape_table
 
 from .. import units
+from .scene import _entity_part, log_scene, xyzw
 
-_GEOM = mujoco.mjtGeom
+DEFAULT_FLUSH_EVERY_S = 1.0  # simulated seconds between writes: what a crash may lose
 
 
-_DRAWN = (_GEOM.mjGEOM_BOX, _GEOM.mjGEOM_CYLINDER, _GEOM.mjGEOM_SPHERE, _GEOM.mjGEOM_CAPSULE)
+def _palette(n: int) -> np.ndarray:
+    """n distinct colours (RGB uint8), evenly spaced hues."""
+    import colorsys
+
+    return np.array([[int(255 * c) for c in colorsys.hsv_to_rgb(k / max(n, 1), 0.75, 0.9)]
+                     for k in range(n)], dtype=np.uint8)
 
 
 def _mat2quat_xyzw(mats: np.ndarray) -> np.ndarray:
-    """Rotation matrices (G, 9) -> unit quaternions (G, 4) in Rerun's xyzw order (Shepperd)."""
-    M = mats.reshape(-1, 3, 3)
-    tr = np.trace(M, axis1=1, axis2=2)
-    w = np.sqrt(np.maximum(0.0, 1.0 + tr)) / 2
-    x = np.sqrt(np.maximum(0.0, 1.0 + M[:, 0, 0] - M[:, 1, 1] - M[:, 2, 2])) / 2
-    y = np.sqrt(np.maximum(0.0, 1.0 - M[:, 0, 0] + M[:, 1, 1] - M[:, 2, 2])) / 2
-    z = np.sqrt(np.maximum(0.0, 1.0 - M[:, 0, 0] - M[:, 1, 1] + M[:, 2, 2])) / 2
-    x = np.copysign(x, M[:, 2, 1] - M[:, 1, 2])
-    y = np.copysign(y, M[:, 0, 2] - M[:, 2, 0])
-    z = np.copysign(z, M[:, 1, 0] - M[:, 0, 1])
+    """Rotation matrices (..., 3, 3) -> unit quaternions (..., 4) in Rerun's xyzw order."""
+    M = mats
+    w = np.sqrt(np.maximum(0.0, 1.0 + M[..., 0, 0] + M[..., 1, 1] + M[..., 2, 2])) / 2
+    x = np.sqrt(np.maximum(0.0, 1.0 + M[..., 0, 0] - M[..., 1, 1] - M[..., 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1.0 - M[..., 0, 0] + M[..., 1, 1] - M[..., 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1.0 - M[..., 0, 0] - M[..., 1, 1] + M[..., 2, 2])) / 2
+    x = np.copysign(x, M[..., 2, 1] - M[..., 1, 2])
+    y = np.copysign(y, M[..., 0, 2] - M[..., 2, 0])
+    z = np.copysign(z, M[..., 1, 0] - M[..., 0, 1])
     return np.stack([x, y, z, w], -1).astype(np.float32)
 
 
+class _ArrowBatch:
+    """A ready arrow array as a Rerun component batch (what ``rr.ComponentColumn`` wraps)."""
+
+    def __init__(self, descriptor, array) -> None:
+        self._descriptor, self._array = descriptor, array
+
+    def component_descriptor(self):
+        return self._descriptor
+
+    def as_arrow_array(self):
+        return self._array
+
+
+def split_columns(columns, parts: int, rows: int, per_row: int = 1) -> list[list]:
+    """Columns converted once for ``parts`` entities x ``rows`` rows (entity-major, ``per_row``
+    items a row), split into one column list per entity by zero-copy arrow slices: converting
+    once is what makes a chunk of many entities cheap (Rerun's per-call conversion dominates)."""
+    import rerun as rr
+
+    n_items = rows * per_row
+    offsets = np.arange(rows + 1, dtype=np.int32) * per_row
+    out: list[list] = [[] for _ in range(parts)]
+    for col in columns:
+        arr = col.component_batch.as_arrow_array()
+        d = col.component_descriptor()
+        for k in range(parts):
+            out[k].append(rr.ComponentColumn(d, _ArrowBatch(d, arr.slice(k * n_items, n_items)),
+                                             offsets=offsets))
+    return out
+
+
+def muscle_frames(a: np.ndarray, b: np.ndarray, site_mat: np.ndarray):
+    """From the tendon end sites a, b (..., 3) and the first site's rotation (..., 3, 3):
+    origin a, rotation (..., 3, 3) with z along the tendon, and the tendon length (...)."""
+    ax = b - a
+    L = np.linalg.norm(ax, axis=-1)
+    z = ax / L[..., None]
+    ref = site_mat[..., :, 0]  # the site's x axis (its y axis if x is near the tendon)
+    ref = np.where(np.abs(np.sum(ref * z, -1))[..., None] > 0.9, site_mat[..., :, 1], ref)
+    x = ref - np.sum(ref * z, -1)[..., None] * z
+    x /= np.linalg.norm(x, axis=-1)[..., None]
+    y = np.cross(z, x)
+    return a, np.stack([x, y, z], axis=-1), L
+
+
 class SimRecorder:
-    """Record a MuJoCo simulation with a muscle bank to a Rerun ``.rrd`` file.
+    """Record a MuJoCo simulation with a muscle bank to a Rerun ``.rrd`` file, streamed.
 
     Parameters
     ----------
     path : str or Path
-        Target ``.rrd`` file (written when :meth:`close` is called).
+        Target ``.rrd`` file, checked now; written every ``flush_every_s`` of simulated time.
     model, data : mujoco.MjModel, mujoco.MjData
     bank : MuscleBank
         The muscles (their tendons must run between two sites).
     design : MuscleDesign
         The muscles' design (for their shapes).
     fps : float
-        Frames per simulated second (3D scene and scalars), > 0.
+        Frames per simulated second (3D scene and muscle scalars), > 0.
     fibers : bool
         Also draw each muscle's braid (line strips).
     fibers_drawn : int
@@ -84,41 +141,72 @@ class SimRecorder:
         Vertices around each muscle surface ring.
     shapes : ShapeTable, optional
         Where the muscle shapes come from (anything with ``joints_at(eps, p_kpa)``).
+    flush_every_s : float
+        Simulated seconds between writes to the file (> 0): what a crash may lose at most.
+    action_names : sequence of str, optional
+        Names of the action components (default: the tendons' names when there is one action
+        per muscle, else ``a0, a1, ...``).
+    step_views : bool
+        Put the actions and reward plots in the blueprint from the start (the Gymnasium
+        wrapper does); otherwise they are added when the first ones are logged.
     """
 
     def __init__(self, path, model, data, bank, design, *, fps: float = 30.0, fibers: bool = True,
                  fibers_drawn: int = 12, n_around: int = 16, p_kpa_max: float | None = None,
-                 shapes=None, application_id: str = "hpam") -> None:
-        if not (math.isfinite(fps) and fps > 0):
+                 shapes=None, application_id: str = "hpam",
+                 flush_every_s: float = DEFAULT_FLUSH_EVERY_S, action_names=None,
+                 step_views: bool = False) -> None:
+        import rerun as rr
+
+        if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be > 0 frames per simulated second, got {fps!r}")
+        if not (isinstance(flush_every_s, (int, float)) and math.isfinite(flush_every_s)
+                and flush_every_s > 0):
+            raise ValueError(f"flush_every_s must be > 0 simulated seconds, got {flush_every_s!r}")
+        if fibers and (fibers_drawn < 2 or fibers_drawn % 2 or fibers_drawn > design.n_fibers):
+            raise ValueError(f"fibers_drawn must be even, in [2, n_fibers = {design.n_fibers}], "
+                             f"got {fibers_drawn}")
+        self.path = check_file_target(path, suffix=".rrd", what="recording path")
         self.model, self.data, self.bank, self.design = model, data, bank, design
         self.fps = float(fps)
+        self.flush_every_s = float(flush_every_s)
         self.fibers = fibers
+        self._n_fib = fibers_drawn
         self.n_around = int(n_around)
+        self._action_names = None if action_names is None else [str(a) for a in action_names]
+        self._sites = self._tendon_sites()
+        m = model
+        self.muscle_names = [m.tendon(int(t)).name or f"muscle{k}"
+                             for k, t in enumerate(bank.tendon_ids)]
+        self._muscle_paths = [f"world/muscles/{_entity_part(n)}" for n in self.muscle_names]
         pmax = float(p_kpa_max if p_kpa_max is not None else bank.curves.p_kpa_max)
         # fiber shapes over (eps, p): given (e.g. ShapeTable.from_force_table of a table built
         # with keep_joints=True), or built once per design in this process
         self.shapes = shapes if shapes is not None else shape_table(design, pmax)
-        self._ctx = atomic_recording(path, application_id)
-        self.rec = self._ctx.__enter__()
-        self.path = Path(path)
-        self._next_t = -np.inf
-        self._cols: dict[str, list] = {"t": [], "eps": [], "p": [], "c": [], "F": []}
-        self._actions: list[tuple[float, np.ndarray]] = []
-        self._rewards: list[tuple[float, float]] = []
-        self._geom_buf: list[tuple[np.ndarray, np.ndarray]] = []
-        self._body_buf: list[tuple[np.ndarray, np.ndarray]] = []
-        self._site_buf: list[tuple[np.ndarray, np.ndarray]] = []
-        if fibers and (fibers_drawn < 2 or fibers_drawn % 2 or fibers_drawn > design.n_fibers):
-            raise ValueError(f"fibers_drawn must be even, in [2, n_fibers = {design.n_fibers}], "
-                             f"got {fibers_drawn}")
-        self._n_fib = fibers_drawn
-        self._sites = self._tendon_sites()
-        self._closed = False
         _, self._tris = surface_mesh(design.relaxed_joints(), self.n_around)
-        self._log_static()
+        self._next_t = -np.inf
+        self._flushed_t = -np.inf  # sim time of the last frame written
+        self._views: tuple[bool, bool] | None = None  # (actions, reward) in the sent blueprint
+        self._step_views = bool(step_views)
+        self._actions_named = False
+        self._clear()
+        self._closed = False
+        self.frames_written = 0
+        self.rec = rr.RecordingStream(application_id)
+        self.rec.save(str(self.path))
+        try:
+            self._log_static()
+            self.rec.flush()
+        except BaseException:
+            self.abort()
+            raise
 
     # ---- set-up --------------------------------------------------------------------------------
+    def _clear(self) -> None:
+        self._cols: dict[str, list] = {"t": [], "eps": [], "p": [], "c": [], "F": [],
+                                       "sites": [], "site_mat": [], "bx": [], "bq": []}
+        self._steps: list[tuple[float, np.ndarray | None, float | None]] = []
+
     def _tendon_sites(self) -> np.ndarray:
         m = self.model
         out = []
@@ -130,251 +218,236 @@ class SimRecorder:
             out.append(m.wrap_objid[adr : adr + 2])
         return np.array(out)
 
-    def _geoms(self, ids: np.ndarray) -> dict[int, np.ndarray]:
-        by_type: dict[int, list[int]] = {}
-        for g in ids:
-            if self.model.geom_rgba[g, 3] > 0 and int(self.model.geom_type[g]) in _DRAWN:
-                by_type.setdefault(int(self.model.geom_type[g]), []).append(int(g))
-        return {t: np.array(v) for t, v in by_type.items()}
-
-    def _poses(self, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """World centres (G, 3) and xyzw quaternions (G, 4) of geoms, vectorised."""
-        d = self.data
-        return d.geom_xpos[ids].astype(np.float32), _mat2quat_xyzw(d.geom_xmat[ids])
-
-    def _log_geom_shapes(self, entity: str, by_type: dict[int, np.ndarray], with_pose: bool) -> None:
-        """Sizes and colours (static); the poses too when ``with_pose`` (static geometry)."""
-        import rerun as rr
-
-        m = self.model
-        for typ, ids in by_type.items():
-            size = m.geom_size[ids]
-            col = (np.clip(m.geom_rgba[ids], 0, 1) * 255).astype(np.uint8)
-            pose = {}
-            if with_pose:
-                c, q = self._poses(ids)
-                pose = {"centers": c, "quaternions": q}
-            if typ == _GEOM.mjGEOM_BOX:
-                arch = rr.Boxes3D.from_fields(half_sizes=size, colors=col, **pose)
-            elif typ == _GEOM.mjGEOM_CYLINDER:
-                arch = rr.Cylinders3D.from_fields(lengths=2 * size[:, 1], radii=size[:, 0],
-                                                  colors=col, **pose)
-            elif typ == _GEOM.mjGEOM_SPHERE:
-                arch = rr.Ellipsoids3D.from_fields(half_sizes=np.repeat(size[:, :1], 3, 1),
-                                                   colors=col, **pose)
-            else:  # capsule
-                if pose:
-                    pose = {"translations": pose["centers"], "quaternions": pose["quaternions"]}
-                arch = rr.Capsules3D.from_fields(lengths=2 * size[:, 1], radii=size[:, 0],
-                                                 colors=col, **pose)
-            self.rec.log(f"{entity}/type{typ}", arch, static=True)
-
     def _log_static(self) -> None:
         import rerun as rr
+
+        mujoco.mj_kinematics(self.model, self.data)  # geom and site poses of the current state
+        rec = self.rec
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self._scene = log_scene(rec, self.model, self.data)
+        colors = _palette(self.bank.n)
+        self._colors = colors
+        for k, path in enumerate(self._muscle_paths):
+            albedo = np.append(colors[k], 150).astype(np.uint8)  # translucent rubber
+            rec.log(f"{path}/surface", rr.Mesh3D.from_fields(triangle_indices=self._tris,
+                                                              albedo_factor=albedo), static=True)
+            if self.fibers:
+                rec.log(f"{path}/fibers", rr.LineStrips3D.from_fields(
+                    radii=0.0002, colors=[50, 50, 60]), static=True)
+        names = self.muscle_names
+        for key, suffix, width in (("force_n", "", 2.0), ("pressure_kpa", "", 2.0),
+                                   ("command_kpa", " command", 1.0), ("eps", "", 2.0)):
+            rec.log(f"muscles/{key}", rr.SeriesLines(colors=colors, widths=width,
+                                                     names=[n + suffix for n in names]),
+                    static=True)
+        self._send_blueprint(actions=self._step_views, reward=self._step_views)
+
+    def _send_blueprint(self, actions: bool, reward: bool) -> None:
         import rerun.blueprint as rrb
 
-        m = self.model
-        mujoco.mj_kinematics(m, self.data)  # geom and site poses of the current state
-        fixed = m.body_weldid[m.geom_bodyid] == 0  # geoms welded to the world never move
-        world = np.nonzero(fixed)[0]
-        self._body_geoms = self._geoms(np.nonzero(~fixed)[0])
-        self._body_ids = (np.concatenate(list(self._body_geoms.values()))
-                          if self._body_geoms else np.zeros(0, int))
-        # rigid-body transforms of every moving body, as frames with axes under world/frames
-        self._moving = np.nonzero(m.body_weldid[np.arange(m.nbody)] != 0)[0]
-        self._frame_names = [m.body(int(b)).name or f"body{int(b)}" for b in self._moving]
-        for name in self._frame_names:
-            self.rec.log(f"world/frames/{name}", rr.TransformAxes3D(axis_length=0.01),
-                         static=True)
-        self.rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        self._log_geom_shapes("world/static", self._geoms(world), with_pose=True)
-        self._log_geom_shapes("world/bodies", self._body_geoms, with_pose=False)
-        n = self.bank.n
-        tris = np.concatenate([self._tris + k * self.n_around * self.design.n_joints
-                               for k in range(n)])
-        self.rec.log("world/muscles/surface",
-                     rr.Mesh3D.from_fields(triangle_indices=tris,
-                                           albedo_factor=[0.85, 0.55, 0.35, 0.6]), static=True)
-        self.rec.log("world/muscles/fibers",
-                     rr.LineStrips3D.from_fields(radii=0.0002, colors=[50, 50, 60]), static=True)
-        self.rec.send_blueprint(
-            rrb.Blueprint(
-                rrb.Horizontal(
-                    rrb.Spatial3DView(origin="world", name="scene"),
-                    rrb.Vertical(
-                        rrb.TimeSeriesView(origin="muscles", name="force (N)",
-                                           contents=[f"muscles/{k}/force_n" for k in range(n)]),
-                        rrb.TimeSeriesView(origin="muscles", name="pressure (kPa)",
-                                           contents=[f"muscles/{k}/pressure_kpa" for k in range(n)]
-                                           + [f"muscles/{k}/command_kpa" for k in range(n)]),
-                        rrb.TimeSeriesView(origin="muscles", name="contraction",
-                                           contents=[f"muscles/{k}/eps" for k in range(n)]),
-                    ),
-                    column_shares=[3, 2],
-                ),
-                collapse_panels=True,
-            )
-        )
+        self._views = (actions, reward)
+        plots = [
+            rrb.TimeSeriesView(origin="muscles", name="force (N)", contents=["muscles/force_n"]),
+            rrb.TimeSeriesView(origin="muscles", name="pressure and command (kPa)",
+                               contents=["muscles/pressure_kpa", "muscles/command_kpa"]),
+            rrb.TimeSeriesView(origin="muscles", name="contraction", contents=["muscles/eps"]),
+        ]
+        if actions:
+            plots.append(rrb.TimeSeriesView(origin="actions", name="actions"))
+        if reward:
+            plots.append(rrb.TimeSeriesView(origin="reward", name="reward"))
+        self.rec.send_blueprint(rrb.Blueprint(
+            rrb.Horizontal(rrb.Spatial3DView(origin="world", name="scene"), rrb.Vertical(*plots),
+                           column_shares=[3, 2]),
+            rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+            rrb.BlueprintPanel(state="expanded"),
+            rrb.SelectionPanel(state="expanded"),
+            collapse_panels=False,
+        ))
 
     def log_target(self, pos_m, radius_m: float = 0.005) -> None:
-        """A target point (m), e.g. the arm's, as a static-looking sphere at the current time."""
+        """A target point (m), e.g. the arm's, as a sphere from the current time on."""
         import rerun as rr
 
-        self.rec.set_time("sim_time", duration=float(self.data.time))
+        self.rec.set_time(TIMELINE, duration=float(self.data.time))
         self.rec.log("world/target", rr.Points3D([pos_m], radii=radius_m, colors=[220, 40, 40]))
 
-    # ---- per frame --------------------------------------------------------------------------
-    @staticmethod
-    def _muscle_frames(a, b, site_mat):
-        """From the tendon end sites a, b (..., 3) and the first site's rotation (..., 3, 3):
-        origin a, rotation (..., 3, 3) with z along the tendon, and the tendon length (...)."""
-        ax = b - a
-        L = np.linalg.norm(ax, axis=-1)
-        z = ax / L[..., None]
-        ref = site_mat[..., :, 0]  # the site's x axis (its y axis if x is near the tendon)
-        ref = np.where(np.abs(np.sum(ref * z, -1))[..., None] > 0.9, site_mat[..., :, 1], ref)
-        x = ref - np.sum(ref * z, -1)[..., None] * z
-        x /= np.linalg.norm(x, axis=-1)[..., None]
-        y = np.cross(z, x)
-        return a, np.stack([x, y, z], axis=-1), L
+    # ---- per step and per frame ------------------------------------------------------------------
+    def log_step(self, action=None, reward: float | None = None) -> None:
+        """Log an action and/or a reward at the current simulation time (call it every step)."""
+        if self._closed:
+            raise ValueError("the recorder is closed")
+        a = None if action is None else np.array(action, dtype=float).ravel()
+        r = None if reward is None else float(reward)
+        self._steps.append((float(self.data.time), a, r))
 
     def frame(self, action=None, reward: float | None = None) -> None:
-        """Take one frame at the current simulation time. Only raw state is copied here (a few
-        microseconds); surfaces, braids and poses are computed for all frames at once, and
-        written, by :meth:`close`."""
+        """Take one frame at the current simulation time (and log ``action``/``reward`` if
+        given, as :meth:`log_step`). Only raw state is copied here (a few microseconds);
+        surfaces, braids and poses are computed for a chunk of frames at once, and written,
+        every ``flush_every_s`` of simulated time."""
+        if self._closed:
+            raise ValueError("the recorder is closed")
+        if action is not None or reward is not None:
+            self.log_step(action, reward)
         t = float(self.data.time)
-        b, d = self.bank, self.data
-        c = self._cols
+        b, d, c = self.bank, self.data, self._cols
         c["t"].append(t)
         c["eps"].append(b.eps)
         c["p"].append(b.pressure_kpa.copy())
         c["c"].append(b.command_kpa.copy())
         c["F"].append(b.force_n)
-        if action is not None:
-            self._actions.append((t, np.array(action, dtype=float).ravel()))
-        if reward is not None:
-            self._rewards.append((t, float(reward)))
-        self._geom_buf.append((d.geom_xpos[self._body_ids].copy(),
-                               d.geom_xmat[self._body_ids].copy()))
-        self._site_buf.append((d.site_xpos[self._sites].copy(),
-                               d.site_xmat[self._sites[:, 0]].copy()))
-        self._body_buf.append((d.xpos[self._moving].copy(), d.xquat[self._moving].copy()))
+        c["sites"].append(d.site_xpos[self._sites].copy())
+        c["site_mat"].append(d.site_xmat[self._sites[:, 0]].copy())
+        ids = self._scene.moving_ids
+        c["bx"].append(d.xpos[ids].copy())
+        c["bq"].append(d.xquat[ids].copy())
+        # write when the chunk would otherwise span more than flush_every_s at the next frame
+        if t + 1.0 / self.fps > self._flushed_t + self.flush_every_s + 1e-9:
+            self.flush()
 
     def maybe_frame(self, action=None, reward: float | None = None) -> bool:
-        """Log a frame if one is due at ``fps`` frames per simulated second; True if logged."""
+        """Log a frame if one is due at ``fps`` frames per simulated second; True if logged.
+        ``action``/``reward`` are logged only with a frame (use :meth:`log_step` for every
+        step)."""
         if self.data.time + 1e-12 < self._next_t:
             return False
         self._next_t = max(self._next_t + 1.0 / self.fps, float(self.data.time))
         self.frame(action, reward)
         return True
 
-    # ---- end ----------------------------------------------------------------------------------
-    def close(self) -> Path:
-        """Send the buffered frames as columns, finish the file and rename it into place."""
-        if self._closed:
-            return self.path
-        self._closed = True
-        try:
+    # ---- writing ------------------------------------------------------------------------------
+    def flush(self) -> None:
+        """Send the buffered frames and steps and write them to the file now."""
+        if self._cols["t"] or self._steps:
             self._send()
-        except BaseException as exc:
-            self._ctx.__exit__(type(exc), exc, exc.__traceback__)
-            raise
-        self._ctx.__exit__(None, None, None)
-        return self.path
+            if self._cols["t"]:
+                self._flushed_t = self._cols["t"][-1]
+                self.frames_written += len(self._cols["t"])
+            self._clear()
+        self.rec.flush()
 
     def _send(self) -> None:
         import rerun as rr
 
-        rec = self.rec
-        nf = len(self._cols["t"])
-        if not nf:
-            return
-        times = rr.TimeColumn("sim_time", duration=np.array(self._cols["t"]))
-        for key, name in (("eps", "eps"), ("p", "pressure_kpa"), ("c", "command_kpa"),
-                          ("F", "force_n")):
-            arr = np.asarray(self._cols[key])
-            for k in range(arr.shape[1]):
-                rec.send_columns(f"muscles/{k}/{name}", indexes=[times],
-                                 columns=rr.Scalars.columns(scalars=arr[:, k]))
-        # muscle shapes at each frame's (eps, p), stretched to the tendon between its sites
-        n = self.bank.n
-        eps = np.clip(np.asarray(self._cols["eps"]), 0.0, None).ravel()
-        J = self.shapes.joints_at(eps, np.asarray(self._cols["p"]).ravel())
+        rec, c = self.rec, self._cols
+        nf, n = len(c["t"]), self.bank.n
+        if nf:
+            times = [rr.TimeColumn(TIMELINE, duration=np.array(c["t"]))]
+            counts = np.full(nf, n)
+            for key, name in (("F", "force_n"), ("p", "pressure_kpa"), ("c", "command_kpa"),
+                              ("eps", "eps")):
+                rec.send_columns(f"muscles/{name}", indexes=times, columns=rr.Scalars.columns(
+                    scalars=np.asarray(c[key], dtype=float).ravel()).partition(counts))
+            self._send_muscles(times, nf, n)
+            self._send_bodies(times, nf)
+        if self._steps:
+            self._send_steps()
+
+    def _send_muscles(self, times, nf: int, n: int) -> None:
+        import rerun as rr
+
+        rec, c = self.rec, self._cols
+        # muscle shapes at each frame's (eps, p), in the muscle's frame, stretched to its tendon
+        eps = np.clip(np.asarray(c["eps"]), 0.0, None).ravel()
+        J = self.shapes.joints_at(eps, np.asarray(c["p"]).ravel())
         J = J.reshape(nf, n, *J.shape[1:])  # (frames, n, N, 3) mm
-        sx = np.asarray([s[0] for s in self._site_buf])  # (frames, n, 2, 3)
-        sm = np.asarray([s[1] for s in self._site_buf]).reshape(nf, n, 3, 3)
-        origin, R, L = self._muscle_frames(sx[:, :, 0], sx[:, :, 1], sm)
+        sx = np.asarray(c["sites"])  # (frames, n, 2, 3)
+        sm = np.asarray(c["site_mat"]).reshape(nf, n, 3, 3)
+        origin, R, L = muscle_frames(sx[:, :, 0], sx[:, :, 1], sm)
         Jm = units.mm_to_m(J)
         Jm[..., 2] = J[..., 2] / J[..., -1:, 2] * L[..., None]
         Jm = Jm.astype(np.float32)
-        R = R.astype(np.float32)[:, :, None]  # (frames, n, 1, 3, 3)
-        org = origin.astype(np.float32)[:, :, None, :]
+        # entity-major (n, frames, ...) arrays, converted once and split per muscle
+        V = surface_vertices(Jm.transpose(1, 0, 2, 3), self.n_around).astype(np.float32)
+        quat = _mat2quat_xyzw(R.transpose(1, 0, 2, 3)).reshape(-1, 4)
+        tf = split_columns(rr.Transform3D.columns(
+            translation=origin.transpose(1, 0, 2).reshape(-1, 3).astype(np.float32),
+            quaternion=quat), n, nf)
+        mesh = split_columns(rr.Mesh3D.columns(vertex_positions=V.reshape(-1, 3)), n, nf,
+                             V.shape[2])
+        fib = None
+        if self.fibers:
+            f = fiber_strips(Jm.transpose(1, 0, 2, 3), self._n_fib)  # (n, frames, F, N, 3)
+            fib = split_columns(rr.LineStrips3D.columns(strips=f.reshape(-1, *f.shape[3:])),
+                                n, nf, f.shape[2])
+        for k, path in enumerate(self._muscle_paths):
+            rec.send_columns(path, indexes=times, columns=tf[k])
+            rec.send_columns(f"{path}/surface", indexes=times, columns=mesh[k])
+            if fib is not None:
+                rec.send_columns(f"{path}/fibers", indexes=times, columns=fib[k])
 
-        def to_world(v):  # (frames, n, m, 3) in muscle frames -> world, as three FMAs
-            return org + v[..., 0:1] * R[..., 0] + v[..., 1:2] * R[..., 1] + v[..., 2:3] * R[..., 2]
-        V = to_world(surface_vertices(Jm, self.n_around).astype(np.float32))
-        rec.send_columns("world/muscles/surface", indexes=[times],
-                         columns=rr.Mesh3D.columns(vertex_positions=V.reshape(-1, 3)).partition(
-                             np.full(nf, V.shape[1] * V.shape[2])))
-        del V
-        if self.fibers and self._n_fib >= 2:
-            f = fiber_strips(Jm, self._n_fib)  # (frames, n, F, N, 3)
-            S = to_world(f.reshape(f.shape[:2] + (-1, 3)))
-            strips = S.reshape(-1, f.shape[-2], 3)
-            rec.send_columns("world/muscles/fibers", indexes=[times],
-                             columns=rr.LineStrips3D.columns(strips=strips).partition(
-                                 np.full(nf, f.shape[1] * f.shape[2])))
-        gx = np.asarray([g[0] for g in self._geom_buf])  # (frames, G, 3)
-        gq = _mat2quat_xyzw(np.asarray([g[1] for g in self._geom_buf])).reshape(nf, -1, 4)
-        col0 = 0
-        for typ, ids in self._body_geoms.items():
-            g = ids.size
-            cen = gx[:, col0:col0 + g].reshape(-1, 3).astype(np.float32)
-            quat = gq[:, col0:col0 + g].reshape(-1, 4)
-            col0 += g
-            arch = {_GEOM.mjGEOM_BOX: rr.Boxes3D, _GEOM.mjGEOM_CYLINDER: rr.Cylinders3D,
-                    _GEOM.mjGEOM_SPHERE: rr.Ellipsoids3D, _GEOM.mjGEOM_CAPSULE: rr.Capsules3D}[typ]
-            kw = ({"translations": cen, "quaternions": quat} if typ == _GEOM.mjGEOM_CAPSULE
-                  else {"centers": cen, "quaternions": quat})
-            if typ == _GEOM.mjGEOM_SPHERE:
-                kw.pop("quaternions")
-            rec.send_columns(f"world/bodies/type{typ}", indexes=[times],
-                             columns=arch.columns(**kw).partition(np.full(nf, g)))
-        bx = np.asarray([b[0] for b in self._body_buf])  # (frames, B, 3)
-        bq = np.asarray([b[1] for b in self._body_buf])[..., [1, 2, 3, 0]]  # wxyz -> xyzw
-        for j, name in enumerate(self._frame_names):
-            rec.send_columns(f"world/frames/{name}", indexes=[times],
-                             columns=rr.Transform3D.columns(translation=bx[:, j],
-                                                            quaternion=bq[:, j]))
-        if self._actions:
-            ta = rr.TimeColumn("sim_time", duration=np.array([a[0] for a in self._actions]))
-            A = np.asarray([a[1] for a in self._actions])
-            for i in range(A.shape[1]):
-                rec.send_columns(f"actions/{i}", indexes=[ta],
-                                 columns=rr.Scalars.columns(scalars=A[:, i]))
-        if self._rewards:
-            Rw = np.asarray(self._rewards)
-            rec.send_columns("reward", indexes=[rr.TimeColumn("sim_time", duration=Rw[:, 0])],
-                             columns=rr.Scalars.columns(scalars=Rw[:, 1]))
+    def _send_bodies(self, times, nf: int) -> None:
+        import rerun as rr
+
+        c = self._cols
+        paths = self._scene.moving_paths
+        if not paths:
+            return
+        bx = np.asarray(c["bx"], dtype=np.float32).transpose(1, 0, 2)  # (B, frames, 3)
+        bq = xyzw(np.asarray(c["bq"]).transpose(1, 0, 2))  # (B, frames, 4)
+        cols = split_columns(rr.Transform3D.columns(translation=bx.reshape(-1, 3),
+                                                    quaternion=bq.reshape(-1, 4)), len(paths), nf)
+        for path, col in zip(paths, cols):
+            self.rec.send_columns(path, indexes=times, columns=col)
+
+    def _send_steps(self) -> None:
+        import rerun as rr
+
+        acts = [(t, a) for t, a, _ in self._steps if a is not None]
+        rews = [(t, r) for t, _, r in self._steps if r is not None]
+        if acts:
+            A = np.asarray([a for _, a in acts])
+            if not self._actions_named:  # the first actions: name their series
+                self._actions_named = True
+                names = self._action_names
+                if names is not None and len(names) != A.shape[1]:
+                    raise ValueError(f"action_names has {len(names)} names for actions of "
+                                     f"{A.shape[1]} components")
+                if names is None:
+                    names = (self.muscle_names if A.shape[1] == self.bank.n
+                             else [f"a{i}" for i in range(A.shape[1])])
+                self.rec.log("actions", rr.SeriesLines(names=names), static=True)
+            self.rec.send_columns(
+                "actions", indexes=[rr.TimeColumn(TIMELINE, duration=[t for t, _ in acts])],
+                columns=rr.Scalars.columns(scalars=A.ravel()).partition(
+                    np.full(len(acts), A.shape[1])))
+        if rews:
+            Rw = np.asarray(rews)
+            self.rec.send_columns("reward", indexes=[rr.TimeColumn(TIMELINE, duration=Rw[:, 0])],
+                                  columns=rr.Scalars.columns(scalars=Rw[:, 1]))
+        want = (self._views[0] or bool(acts), self._views[1] or bool(rews))
+        if want != self._views:
+            self._send_blueprint(*want)
+
+    # ---- end ----------------------------------------------------------------------------------
+    def close(self) -> Path:
+        """Write what is buffered and finish the file. Returns its path."""
+        if self._closed:
+            return self.path
+        try:
+            self.flush()
+        finally:
+            self._closed = True
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+        return self.path
 
     def abort(self) -> None:
-        """Drop the recording (nothing is written)."""
+        """Stop recording and delete the file."""
         if not self._closed:
             self._closed = True
-            err = RuntimeError("recording aborted")
-            try:
-                self._ctx.__exit__(RuntimeError, err, None)
-            except RuntimeError:
-                pass
+            with contextlib.suppress(Exception):
+                self.rec.disconnect()
+            with contextlib.suppress(FileNotFoundError):
+                self.path.unlink()
 
     def __enter__(self) -> SimRecorder:
         return self
 
     def __exit__(self, typ, exc, tb) -> None:
-        if typ is None:
-            self.close()
-        else:
-            self.abort()
+        # an exception in the run keeps what was recorded up to it (as a crash would, and more)
+        self.close()
 
 
 class RecordRerun(gym.Wrapper):
@@ -384,14 +457,17 @@ class RecordRerun(gym.Wrapper):
     do; the muscle shapes need a MuscleDesign).
     ``path``: the file, or a pattern with ``{episode}`` to record every episode; without the
     pattern the first ``episodes`` episodes are recorded (the second as ``<stem>-ep1.rrd``, ...).
-    Each recorded step logs the action and reward beside the physics; the arm's target is drawn
-    when the env has one (``target_m``). Without the wrapper nothing is logged or computed.
-    ``paths`` lists the files written so far.
+    The path is checked here. Every step logs its action and reward; the physics is drawn at
+    ``fps`` frames per simulated second; the arm's target is drawn when the env has one
+    (``target_m``). The file is written as the episode runs (see :class:`SimRecorder`). Without
+    the wrapper nothing is logged or computed. ``paths`` lists the files written so far.
     """
 
     def __init__(self, env, path, *, fps: float = 30.0, episodes: int = 1, **recorder_kw):
         super().__init__(env)
         self._path, self._fps, self._kw = str(path), fps, recorder_kw
+        check_file_target(self._path.replace("{episode}", "0"), suffix=".rrd",
+                          what="recording path")
         self._episodes, self._episode, self._rec = episodes, -1, None
         self.paths: list[Path] = []
 
@@ -410,8 +486,9 @@ class RecordRerun(gym.Wrapper):
             p = Path(self._path.format(episode=self._episode))
             if not pattern and self._episode:
                 p = p.with_name(f"{p.stem}-ep{self._episode}.rrd")
+            kw = {"step_views": True, **self._kw}
             self._rec = SimRecorder(p, u.model, u.data, u.bank, u.config.muscle_design,
-                                    fps=self._fps, **self._kw)
+                                    fps=self._fps, **kw)
             target = getattr(u, "target_m", None)  # the arm env's current target (m)
             if target is not None:
                 self._rec.log_target(np.asarray(target, dtype=float))
@@ -421,7 +498,8 @@ class RecordRerun(gym.Wrapper):
     def step(self, action):
         out = self.env.step(action)
         if self._rec is not None:
-            self._rec.maybe_frame(action, out[1])
+            self._rec.log_step(action, out[1])
+            self._rec.maybe_frame()
         return out
 
     def close(self):

@@ -30,12 +30,28 @@ def test_sweep_recording_round_trip(tmp_path):
     chunks = list(RrdReader(str(path)).stream().to_chunks())
     paths = {str(c.entity_path) for c in chunks}
     assert {"/muscle/surface", "/muscle/fibers", "/plots/force_n", "/plots/eps"} <= paths
-    force = [c for c in chunks if str(c.entity_path) == "/plots/force_n"]
+    force = [c for c in chunks if str(c.entity_path) == "/plots/force_n"
+             and "Scalars:scalars" in c.to_record_batch().schema.names]
     vals = np.concatenate([
         np.concatenate(c.to_record_batch().column("Scalars:scalars").to_pylist()) for c in force
     ])
     np.testing.assert_allclose(np.sort(vals), np.sort(s.force_n))
     assert not list(tmp_path.glob("*.part"))
+    # the robot recordings' conventions: the sim_time timeline, metres, a blueprint
+    for c in force:
+        assert "sim_time" in c.to_record_batch().schema.names
+    r_max = [v for c in chunks if str(c.entity_path) == "/plots/r_max_m"
+             and "Scalars:scalars" in c.to_record_batch().schema.names for v in c.to_record_batch().column("Scalars:scalars").to_pylist()]
+    np.testing.assert_allclose(max(np.concatenate(r_max)), 1e-3 * s.r_max_mm.max())
+    verts = [c for c in chunks if str(c.entity_path) == "/muscle/surface"
+             and "Mesh3D:vertex_positions" in c.to_record_batch().schema.names]
+    v = np.asarray(verts[0].to_record_batch().column("Mesh3D:vertex_positions").to_pylist()[0])
+    assert np.isclose(np.hypot(v[0, 0], v[0, 1]), 1e-3 * s.design.r_mm)
+    reader = RrdReader(str(path))
+    assert reader.blueprints()
+    views = [n for bp in reader.blueprints() for c in reader.stream(store=bp).to_chunks()
+             for n in c.to_record_batch().schema.names if n == "ViewBlueprint:class_identifier"]
+    assert len(views) == 5  # the 3D view and four plots
 
 
 def test_interrupted_recording_leaves_nothing(tmp_path):

@@ -1,4 +1,10 @@
-"""Rerun recordings of a worm run: written atomically, read back with RrdReader, values exact."""
+"""Rerun recordings of robot runs: streamed to the file, named from the model, read back with
+RrdReader, values exact."""
+
+import signal
+import subprocess
+import sys
+import warnings
 
 import numpy as np
 import pytest
@@ -8,59 +14,217 @@ from hpam_robot.recording import SimRecorder
 from hpam_robot.robots.worm import Worm, WormConfig
 
 
-def _series(chunks, path):
-    vals, times = [], []
+def read_chunks(path):
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings():  # a file still being written has no footer yet
+        warnings.simplefilter("ignore")
+        return list(RrdReader(str(path)).stream().to_chunks())
+
+
+def column(chunks, entity: str, name: str):
+    """Times (s, sorted) and values of one component of one entity on ``sim_time``."""
+    rows = []
     for c in chunks:
-        if str(c.entity_path) == path:
+        if str(c.entity_path) != entity:
+            continue
+        rb = c.to_record_batch()
+        if name in rb.schema.names and "sim_time" in rb.schema.names:
+            t = rb.column("sim_time").to_numpy().astype("int64") / 1e9
+            rows += zip(t, rb.column(name).to_pylist())
+    rows.sort(key=lambda r: r[0])
+    return np.array([r[0] for r in rows]), [r[1] for r in rows]
+
+
+def static_value(chunks, entity: str, name: str):
+    for c in chunks:
+        if str(c.entity_path) == entity:
             rb = c.to_record_batch()
-            vals += [v[0] for v in rb.column("Scalars:scalars").to_pylist()]
-            times += list(rb.column("sim_time").to_numpy().astype("int64"))
-    order = np.argsort(times)
-    return np.asarray(vals)[order]
+            if name in rb.schema.names:
+                return rb.column(name).to_pylist()[0]
+    raise KeyError(f"{entity} {name}")
 
 
-def test_worm_recording_round_trip(tmp_path, worm_curves, design):
+def run(worm, rec, n_steps: int, gait=None):
+    """Steps of 10 ms, offering the recorder a frame after each; returns what was drawn."""
+    gait = gait or TravellingWave(period_s=0.2)
+    seen = {"F": [], "lid0": [], "site": []}
+    lid0 = worm.model.body("lid0").id
+    for _ in range(n_steps):
+        worm.bank.set_command(gait.command_kpa(worm.time_s, worm.n))
+        worm.bank.step(100)
+        if rec.maybe_frame(worm.bank.command_kpa):
+            seen["F"].append(worm.bank.force_n)
+            seen["lid0"].append(worm.data.xpos[lid0].copy())
+            seen["site"].append(worm.data.site_xpos[rec._sites[0, 0]].copy())
+    return {k: np.asarray(v) for k, v in seen.items()}
+
+
+def test_worm_recording_is_named_from_the_model_and_exact(tmp_path, worm_curves, design):
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "worm.rrd"
+    rec = SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=100.0)
+    seen = run(worm, rec, 30)  # 0.3 s
+    rec.close()
+    chunks = read_chunks(path)
+    paths = {str(c.entity_path) for c in chunks}
+    for p in ("/world/bodies/lid0", "/world/bodies/lid0/lid0", "/world/bodies/pad0_0/pad0_0",
+              "/world/bodies/pipe0/wall0_0", "/world/muscles/muscle0",
+              "/world/muscles/muscle0/surface", "/world/muscles/muscle5/fibers",
+              "/muscles/force_n", "/muscles/pressure_kpa", "/muscles/command_kpa",
+              "/muscles/eps", "/actions"):
+        assert p in paths, p
+    assert not [p for p in paths if "type" in p]  # no MuJoCo type numbers as names
+    # scalars: one series per muscle, exact
+    t, F = column(chunks, "/muscles/force_n", "Scalars:scalars")
+    assert len(F) == len(seen["F"]) >= 25
+    np.testing.assert_array_equal(np.asarray(F), seen["F"])
+    assert np.all(np.diff(t) > 0)
+    # geometry under the body transforms: lid0's pose per frame, its geom in the body frame
+    _, tr = column(chunks, "/world/bodies/lid0", "Transform3D:translation")
+    np.testing.assert_allclose(np.asarray(tr).reshape(-1, 3), seen["lid0"], atol=1e-6)
+    g = worm.model.geom("lid0").id
+    np.testing.assert_allclose(static_value(chunks, "/world/bodies/lid0/lid0",
+                                            "Cylinders3D:centers")[0],
+                               worm.model.geom_pos[g], atol=1e-7)
+    # each muscle's frame starts at its tendon's first site; its mesh is in that frame
+    _, org = column(chunks, "/world/muscles/muscle0", "Transform3D:translation")
+    np.testing.assert_allclose(np.asarray(org).reshape(-1, 3), seen["site"], atol=1e-6)
+    _, verts = column(chunks, "/world/muscles/muscle0/surface", "Mesh3D:vertex_positions")
+    v0 = np.asarray(verts[0])
+    r = np.hypot(v0[:, 0], v0[:, 1])
+    assert np.isclose(r[0], design.r_mm * 1e-3, rtol=1e-6)  # in metres, the lid's radius
+    assert v0[:, 2].min() == 0.0
+
+
+def test_series_are_named_coloured_and_in_the_blueprint(tmp_path, worm_curves, design):
     from rerun.chunk import RrdReader
 
     worm = Worm(WormConfig(design=design), curves=worm_curves)
-    gait = TravellingWave(period_s=0.2)
     path = tmp_path / "worm.rrd"
     rec = SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=100.0)
-    forces = []
-    for _ in range(30):  # 0.3 s at 10 ms control periods
-        worm.bank.set_command(gait.command_kpa(worm.time_s, worm.n))
-        worm.bank.step(100)
-        if rec.maybe_frame(worm.bank.command_kpa, reward=float(worm.centroid_x())):
-            forces.append(worm.bank.force_n)
-    assert not path.exists()  # nothing half-written before close
+    run(worm, rec, 5)
     rec.close()
-    assert path.is_file() and not list(tmp_path.glob("*.part"))
-    chunks = list(RrdReader(str(path)).stream().to_chunks())
-    paths = {str(c.entity_path) for c in chunks}
-    for p in ("/world/muscles/surface", "/world/muscles/fibers", "/world/static/type6",
-              "/muscles/0/force_n", "/muscles/5/pressure_kpa", "/actions/0", "/reward",
-              "/world/frames/lid0", "/world/frames/lid6"):
-        assert p in paths, p
-    F = np.asarray(forces)
-    assert F.shape[0] >= 25 and np.any(F > 0)
-    for k in range(worm.n):
-        np.testing.assert_array_equal(_series(chunks, f"/muscles/{k}/force_n"), F[:, k])
+    chunks = read_chunks(path)
+    names = [worm.model.tendon(int(t)).name for t in worm.bank.tendon_ids]
+    assert static_value(chunks, "/muscles/pressure_kpa", "SeriesLines:names") == names
+    assert static_value(chunks, "/muscles/command_kpa", "SeriesLines:names") == [
+        n + " command" for n in names]
+    colors = static_value(chunks, "/muscles/pressure_kpa", "SeriesLines:colors")
+    assert len(set(colors)) == len(names)
+    assert static_value(chunks, "/actions", "SeriesLines:names") == names
+    reader = RrdReader(str(path))
+    queries, panels, timeline = set(), [], None
+    for bp in reader.blueprints():
+        for c in reader.stream(store=bp).to_chunks():
+            rb = c.to_record_batch()
+            for name in rb.schema.names:
+                if name in ("log_time", "blueprint") or "RowId" in name:
+                    continue
+                v = rb.column(name).to_pylist()[0]
+                if name == "ViewContents:query":
+                    queries.update(v)
+                elif name.endswith("Blueprint:state"):
+                    panels.append(v[0])
+                elif name == "TimePanelBlueprint:timeline":
+                    timeline = v[0]
+    for q in ("muscles/force_n", "muscles/pressure_kpa", "muscles/command_kpa", "muscles/eps"):
+        assert q in queries
+    assert timeline == "sim_time"
+    assert panels and set(panels) == {3}  # every panel expanded, none collapsed
 
 
-def test_abort_leaves_nothing_and_bad_fps(tmp_path, worm_curves, design):
+def test_the_path_is_checked_when_the_recorder_is_made(tmp_path, worm_curves, design):
+    import gymnasium as gym
+
+    import hpam_robot  # noqa: F401 (registers the envs)
+    from hpam_robot.recording import RecordRerun
+
     worm = Worm(WormConfig(design=design), curves=worm_curves)
+    a_dir = tmp_path / "d.rrd"
+    a_dir.mkdir()
+    a_file = tmp_path / "f.rrd"
+    a_file.write_bytes(b"")
+    for bad, msg in ((a_dir, "is a directory"), (tmp_path / "x.txt", "must end in .rrd"),
+                     (a_file / "x.rrd", "is not a directory")):
+        with pytest.raises(ValueError, match=msg):
+            SimRecorder(bad, worm.model, worm.data, worm.bank, design)
+        with pytest.raises(ValueError, match=msg):
+            RecordRerun(gym.make("hpam/Worm-v0"), bad)
     with pytest.raises(ValueError, match="fps"):
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, fps=0.0)
-    with pytest.raises(KeyError):
-        with SimRecorder(tmp_path / "y.rrd", worm.model, worm.data, worm.bank, design) as rec:
-            rec.frame()
-            raise KeyError("stop")
-    assert not list(tmp_path.iterdir())
+    with pytest.raises(ValueError, match="flush_every_s"):
+        SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design,
+                    flush_every_s=float("nan"))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["d.rrd", "f.rrd"]
+
+
+def test_the_file_holds_all_but_the_last_second_while_running(tmp_path, worm_curves, design):
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "worm.rrd"
+    rec = SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=100.0,
+                      flush_every_s=0.1)
+    seen = run(worm, rec, 35)  # 0.35 s, not closed
+    t, F = column(read_chunks(path), "/muscles/force_n", "Scalars:scalars")
+    assert t[-1] >= worm.time_s - 0.1 - 1e-9
+    np.testing.assert_array_equal(np.asarray(F), seen["F"][: len(F)])
+    assert len(rec._cols["t"]) <= 10  # memory holds one chunk, not the run
+    # an exception in the run keeps everything recorded up to it
+    with pytest.raises(KeyError), rec:
+        run(worm, rec, 5)
+        raise KeyError("stop")
+    t2, _ = column(read_chunks(path), "/muscles/force_n", "Scalars:scalars")
+    assert np.isclose(t2[-1], worm.time_s)
+    rec2 = SimRecorder(tmp_path / "dropped.rrd", worm.model, worm.data, worm.bank, design)
+    rec2.frame()
+    rec2.abort()
+    assert not (tmp_path / "dropped.rrd").exists()
+
+
+CHILD = """
+import sys
+from hpam_core import preset
+from hpam_core.table import get_table
+from hpam_robot.control.gait import TravellingWave
+from hpam_robot.recording import SimRecorder
+from hpam_robot.robots.worm import Worm, WormConfig, worm_curves
+
+d = preset("table1-a60")
+cfg = WormConfig(design=d)
+worm = Worm(cfg, curves=worm_curves(get_table(d), cfg))
+rec = SimRecorder(sys.argv[1], worm.model, worm.data, worm.bank, d, fps=30.0)
+gait = TravellingWave()
+while worm.time_s < float(sys.argv[2]):
+    worm.bank.set_command(gait.command_kpa(worm.time_s, worm.n))
+    worm.bank.step(100)
+    rec.maybe_frame(worm.bank.command_kpa)
+print(worm.time_s, flush=True)
+sys.stdin.read()  # killed here: never closed
+"""
+
+
+def test_a_recording_killed_mid_run_is_readable_up_to_its_last_second(tmp_path):
+    path = tmp_path / "killed.rrd"
+    p = subprocess.Popen([sys.executable, "-c", CHILD, str(path), "1.7"], stdin=subprocess.PIPE,
+                         stdout=subprocess.PIPE, text=True)
+    try:
+        t_kill = float(p.stdout.readline())
+    finally:
+        p.send_signal(signal.SIGKILL)
+        p.communicate(timeout=30)
+    assert t_kill >= 1.7
+    chunks = read_chunks(path)
+    t, F = column(chunks, "/muscles/force_n", "Scalars:scalars")
+    assert t[-1] >= t_kill - 1.0  # lost at most the last second of simulated time
+    assert len(t) == len(F) >= 30 * (t_kill - 1.0)
+    assert np.all(np.isfinite(np.asarray(F)))
+    _, tr = column(chunks, "/world/bodies/lid0", "Transform3D:translation")
+    assert len(tr) == len(t)  # the 3D scene up to the same frame
 
 
 def test_logging_off_builds_no_shapes(monkeypatch, worm_curves, design):
     # a run without a recorder must never compute a shape
-    import hpam_core.shapes as shapes
+    from hpam_core import shapes
 
     def boom(*a, **k):
         raise AssertionError("shapes computed without a recorder")
@@ -72,21 +236,26 @@ def test_logging_off_builds_no_shapes(monkeypatch, worm_curves, design):
     simulate(worm, TravellingWave(), 0.05)
 
 
-def test_gym_wrapper_records_actions_and_rewards(tmp_path):
+def test_gym_wrapper_logs_every_step_action_and_reward(tmp_path):
     import gymnasium as gym
-    from rerun.chunk import RrdReader
 
     import hpam_robot  # noqa: F401 (registers the envs)
     from hpam_robot.recording import RecordRerun
 
-    env = RecordRerun(gym.make("hpam/Worm-v0"), tmp_path / "ep.rrd", fps=200.0)
+    env = RecordRerun(gym.make("hpam/Worm-v0"), tmp_path / "ep.rrd")  # 30 frames/s
     env.reset(seed=0)
-    rewards = []
-    for _ in range(5):
-        _, r, *_ = env.step(env.action_space.sample() * 0 + 0.5)
+    rewards, actions = [], []
+    for _ in range(50):
+        a = env.action_space.sample()
+        _, r, *_ = env.step(a)
         rewards.append(r)
+        actions.append(a)
     env.close()
     assert env.paths == [tmp_path / "ep.rrd"]
-    chunks = list(RrdReader(str(env.paths[0])).stream().to_chunks())
-    np.testing.assert_allclose(_series(chunks, "/reward"), rewards)
-    assert "/actions/0" in {str(c.entity_path) for c in chunks}
+    chunks = read_chunks(env.paths[0])
+    t, R = column(chunks, "/reward", "Scalars:scalars")
+    np.testing.assert_allclose(np.concatenate(R), rewards)  # every step, not 30 per second
+    _, A = column(chunks, "/actions", "Scalars:scalars")
+    np.testing.assert_allclose(np.asarray(A), np.asarray(actions), rtol=1e-6)
+    tf, _ = column(chunks, "/muscles/force_n", "Scalars:scalars")
+    assert len(tf) < len(t)  # the physics at 30 frames/s
