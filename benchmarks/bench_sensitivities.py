@@ -16,6 +16,11 @@ Sections
   identities  exact relations between the keys: Euler's theorem for the length scaling
               (degree 3 in r, h_max, t, d: eps invariant, F ~ length^2) and the stiffness
               scaling (degree 1 in p, Ogden moduli, E), t vs Ogden scale, E vs d.
+  held        results with azimuth bounds (16) held: the solver itself cannot be differenced
+              there (warm-started from such a result it leaves the bound for another maximum,
+              see the section's note), so the reference is the same Richardson differences of
+              a Newton-KKT re-solve with the result's active set held (exact gradient and
+              Hessian, solved to round-off): a check of the bound terms of the tangent system.
   cost        time of sensitivities() against one solve and against the differences, vs N.
 """
 
@@ -25,6 +30,9 @@ import argparse
 import os
 import statistics
 import time
+
+import numpy as np
+import scipy.linalg as sla
 
 from hpam_core import MuscleDesign, paper_design, preset, sensitivities, solve
 from hpam_core.sensitivity import (
@@ -36,7 +44,10 @@ from hpam_core.sensitivity import (
     difference_sensitivities,
     on_lower_bound,
     parameter_scale,
+    tangents,
 )
+from hpam_core.solver.kkt import kkt_point
+from hpam_core.solver.problem import ChainProblem
 
 P_KPA = 50.0
 EPS_FIXED = 0.1
@@ -134,6 +145,83 @@ def identities():
                   f"{r_st:9.1e} {r_t:9.1e} {r_e:9.1e}")
 
 
+def held_resolve(design, p_kpa, h_mm, P0, active, iters=40):
+    """Newton on the KKT equations [grad l; c] = 0 with the bounds ``active`` held, from P0:
+    eps (free height, h_mm None) or force_n of the converged point."""
+    prob = ChainProblem(design, p_kpa, h_mm)
+    prob.active[:] = list(active)
+    x = prob.pack(P0)
+    for _ in range(iters):
+        P = prob.joints(x)
+        pt = kkt_point(prob, P)
+        c = prob.cons(P)[0]
+        r = pt.G[prob.cols] + pt.J.T @ pt.lam
+        n, m = pt.J.shape[1], pt.J.shape[0]
+        K = np.block([[pt.W, pt.J.T], [pt.J, np.zeros((m, m))]])
+        dx = sla.solve(K, -np.concatenate([r, c]))[:n]
+        x = x + dx
+        if np.max(np.abs(dx)) <= 1e-15 * design.h_max_mm:
+            break
+    P = prob.joints(x)
+    pt = kkt_point(prob, P)
+    assert pt.stat < 1e-12 and pt.cres < 1e-12, (pt.stat, pt.cres)
+    if h_mm is None:
+        return 1.0 - P[-1, 2] / design.h_max_mm
+    return prob.force(pt.G, pt.lam, P)
+
+
+HELD = {
+    "h/r=5 a170 t=1": (paper_design(5.0, 170.0, t_mm=1.0), None),
+    "h/r=5 a170 t=1 no-bend": (paper_design(5.0, 170.0, t_mm=1.0, fiber_bending=False), 0.05),
+    "h/r=5 a179 t=0": (paper_design(5.0, 179.0), None),
+    "h/r=5 a179 t=0 no-bend": (paper_design(5.0, 179.0, fiber_bending=False), 0.05),
+}
+# At alpha = 179 deg the relaxed waist is r cos(89.5 deg) = 0.087 mm and the first rubber
+# (t -> 0+) bends the answer on a scale of ~1e-7 mm of t (measured: one-sided differences at
+# h = 1e-6, 1e-7, 1e-8, 1e-9 mm give 598, 644.5, 645.615, 645.6280 against the exact 645.6282):
+# the t step there is 1e-9 mm (free height), 1e-8 mm (fixed height: the force's noise, ~1e-14
+# of F, needs the longer step; 1e-7 ... 1e-8 mm agree to 2e-8 there).
+HELD_STEPS = {"h/r=5 a179 t=0": {"t_mm": 1e-9}, "h/r=5 a179 t=0 no-bend": {"t_mm": 1e-8}}
+
+
+def held():
+    print("\n== held: results with azimuth bounds held, against differences of a held-set "
+          "Newton-KKT re-solve")
+    fails = 0
+    for name, (d, eps) in HELD.items():
+        res = solve(d, P_KPA, eps=eps, options=DIFFERENCE_OPTIONS)
+        t = tangents(res)
+        again = solve(d, P_KPA, eps=eps, x0=res.joints, options=DIFFERENCE_OPTIONS)
+        value = res.eps if eps is None else res.force_n
+        print(f"\n   {name}, {'free' if eps is None else 'fixed'} height; bounds held (link, "
+              f"side): {list(t.active)}, multipliers {np.round(res.multipliers[d.n_joints - 1:], 4)}")
+        print(f"   note: hpam solve from this result: success {again.success}, f {again.f:.6f} vs "
+              f"{res.f:.6f} N mm, {len(again.active_bounds)} bounds held (another maximum)")
+        if not t.active:
+            print("   (no bound held: skipped)")
+            continue
+        h_fixed = None if eps is None else res.h_mm
+
+        def answer(dd, p, res=res, h_fixed=h_fixed, t=t):
+            h = None if h_fixed is None else dd.h_max_mm * (1.0 - res.eps)
+            return held_resolve(dd, p, h, res.joints, t.active)
+
+        exact = dict(zip(t.names, t.output))
+        fd = difference_sensitivities(res, d, expected=exact, answer=answer,
+                                      steps=HELD_STEPS.get(name))
+        print(f"   {'parameter':18s} {'exact':>18s} {'differenced':>18s} {'kind':9s} "
+              f"{'error':>8s}  ok")
+        for p in PARAMETERS:
+            zero, err = agreement(exact[p], fd[p], value, parameter_scale(d, P_KPA, p))
+            ok = err <= (ZERO_TOL if zero else REL_TOL)
+            fails += not ok
+            kind = ("zero" if zero else "rel") + (",1side" if on_lower_bound(d, P_KPA, p) else "")
+            print(f"   {p:18s} {exact[p]: .11e} {fd[p]: .11e} {kind:9s} {err:8.1e}  "
+                  f"{'yes' if ok else 'NO'}")
+    print(f"\n   held-set summary: {fails} derivatives outside tolerance")
+    return fails
+
+
 def cost():
     print("\n== cost: sensitivities() vs one solve (default options) and vs the differences")
     print(f"   {'design':14s} {'N':>4s} {'height':6s} {'solve ms':>9s} {'sens ms':>8s} "
@@ -154,7 +242,7 @@ def cost():
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--section", choices=("check", "identities", "cost"), default=None)
+    ap.add_argument("--section", choices=("check", "identities", "held", "cost"), default=None)
     args = ap.parse_args()
     print(f"load average: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores")
     fails = 0
@@ -162,6 +250,8 @@ def main():
         fails = check()
     if args.section in (None, "identities"):
         identities()
+    if args.section in (None, "held"):
+        fails += held()
     if args.section in (None, "cost"):
         cost()
     if fails:

@@ -123,8 +123,11 @@ def _lagrangian_hessian(design: MuscleDesign, H: np.ndarray, lam: np.ndarray) ->
     return H
 
 
-def tangents(result: SolveResult, design: MuscleDesign, *, hold: str = "eps") -> Tangents:
-    """First-order response of the equilibrium ``result`` of ``design`` to every parameter.
+def tangents(
+    result: SolveResult, design: MuscleDesign | None = None, *, hold: str = "eps"
+) -> Tangents:
+    """First-order response of the equilibrium ``result`` of ``design`` (default
+    ``result.design``) to every parameter.
 
     See the module docstring for the system solved and :func:`sensitivities` for the
     conventions. Raises ValueError if the result is not a converged maximum or the KKT matrix is
@@ -134,11 +137,18 @@ def tangents(result: SolveResult, design: MuscleDesign, *, hold: str = "eps") ->
         return _tangents(result, design, hold)
 
 
-def _tangents(result: SolveResult, design: MuscleDesign, hold: str) -> Tangents:
+def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Tangents:
+    own = getattr(result, "design", None)
+    if design is None:
+        if own is None:
+            raise ValueError("sensitivities: the result carries no design; pass design=")
+        design = own
     if not isinstance(design, MuscleDesign):
         raise ValueError(  # noqa: TRY004 (house rule: bad input is a ValueError)
             f"design must be a MuscleDesign, got {type(design).__name__}"
         )
+    if own is not None and design != own:
+        raise ValueError("sensitivities: design differs from result.design (the one solved)")
     if hold not in HOLDS:
         raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
     if not result.success:
@@ -159,7 +169,9 @@ def _tangents(result: SolveResult, design: MuscleDesign, hold: str) -> Tangents:
     free_h = bool(result.max_contraction)
     p_mpa = result.p_kpa / 1000.0
     n_active = len(result.multipliers) - (N - 1)
-    active = _active_bounds(design, P, n_active)
+    active = list(getattr(result, "active_bounds", ()))
+    if len(active) != n_active:  # a result from elsewhere: find the bounds it sits on
+        active = _active_bounds(design, P, n_active)
 
     # the solver's own problem and first-order pieces: free columns, constraints with the held
     # bounds, least-squares multipliers (grad g + J^T lam = 0)
@@ -244,7 +256,7 @@ def _tangents(result: SolveResult, design: MuscleDesign, hold: str) -> Tangents:
 
 
 def sensitivities(
-    result: SolveResult, design: MuscleDesign, *, hold: str = "eps"
+    result: SolveResult, design: MuscleDesign | None = None, *, hold: str = "eps"
 ) -> dict[str, float]:
     """Exact derivatives of one equilibrium's answer with respect to the design.
 
@@ -254,7 +266,7 @@ def sensitivities(
     contraction), of ``result.force_n`` (N) for a fixed-height one, per mm, deg, MPa, kPa or unit
     scale factor on the Ogden moduli.
 
-    ``design``: the design ``result`` was solved for. ``hold``: at fixed height, what stays put
+    ``design``: the design ``result`` was solved for (default ``result.design``). ``hold``: at fixed height, what stays put
     when h_max moves: ``"eps"`` (default; the height h = h_max (1 - eps) moves with h_max) or
     ``"h_mm"``. One-sided where a field sits on its bound (t_mm = 0, alpha_deg = 0: the
     derivative for a move into the valid range); the fiber fields are 0 when fiber_bending is
@@ -267,7 +279,7 @@ def sensitivities(
 
     >>> from hpam_core import preset, sensitivities, solve
     >>> d = preset("table1-a60")
-    >>> s = sensitivities(solve(d, 50.0), d)
+    >>> s = sensitivities(solve(d, 50.0))
     >>> round(s["h_max_mm"], 5)  # doctest: +SKIP
     0.00382
     """
@@ -298,6 +310,10 @@ RICHARDSON_LEVELS = 3
 #: differences with Richardson extrapolation take exactly).
 MIN_CHANGE = 1e-5
 MAX_WIDEN = 30.0
+#: Largest relative change of the answer a differenced step should make (with ``expected``):
+#: steps shrink to it (t at t = 0 on a nearly closed waist, alpha = 179 deg, moves eps by ~1e3
+#: per mm).
+MAX_CHANGE = 1e-3
 
 
 def parameter_scale(design: MuscleDesign, p_kpa: float, name: str) -> float:
@@ -332,13 +348,15 @@ def on_lower_bound(design: MuscleDesign, p_kpa: float, name: str) -> bool:
 
 def difference_sensitivities(
     result: SolveResult,
-    design: MuscleDesign,
+    design: MuscleDesign | None = None,
     *,
     rel_step: float = 1e-3,
     hold: str = "eps",
     names=None,
     options: dict | None = None,
     expected: dict | None = None,
+    answer=None,
+    steps: dict | None = None,
 ) -> dict[str, float]:
     """The derivatives of :func:`sensitivities` by differences of the solver (a check, slow).
 
@@ -351,10 +369,15 @@ def difference_sensitivities(
     starts from ``result.joints`` with :data:`DIFFERENCE_OPTIONS`. ``expected``: derivatives
     of about the right size (e.g. from :func:`sensitivities`): a parameter whose step would move
     the answer by less than :data:`MIN_CHANGE` of itself (solver noise ~1e-14 would then show)
-    gets a longer step, at most :data:`MAX_WIDEN` times. Raises ValueError if a solve fails.
+    gets a longer step, at most :data:`MAX_WIDEN` times; one that would move it by more than
+    :data:`MAX_CHANGE` a shorter one. ``steps``: {name: step} overrides, in the parameter's
+    unit. ``answer(design, p_kpa)``: another
+    solve to difference instead (it must return eps or force_n as ``result`` does). Raises
+    ValueError if a solve fails.
     """
     if hold not in HOLDS:
         raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
+    design = design if design is not None else result.design
     opts = dict(DIFFERENCE_OPTIONS, **(options or {}))
     free_h = bool(result.max_contraction)
     eps = None if free_h else result.eps
@@ -362,6 +385,8 @@ def difference_sensitivities(
 
     def value(name, dv):
         d, p = moved(design, result.p_kpa, name, dv)
+        if answer is not None:
+            return answer(d, p)
         if h_mm is not None:
             r = solve(d, p, h_mm, x0=result.joints, options=opts)
         else:
@@ -374,19 +399,22 @@ def difference_sensitivities(
     out = {}
     for name in names or PARAMETERS:
         h = rel_step * parameter_scale(design, result.p_kpa, name)
-        if name == "alpha_deg" and design.alpha_deg == 0.0:
+        if steps and name in steps:
+            h = float(steps[name])
+        elif name == "alpha_deg" and design.alpha_deg == 0.0:
             h = ALPHA_BOUND_STEP_DEG
         elif expected is not None and expected.get(name):
             change = abs(expected[name]) * h / abs(base)
-            h *= min(max(MIN_CHANGE / change, 1.0), MAX_WIDEN)
-        steps = [h / 2**i for i in range(RICHARDSON_LEVELS)]
+            h *= min(max(MIN_CHANGE / change, 1.0), MAX_WIDEN) if change < MAX_CHANGE else (
+                MAX_CHANGE / change)
+        hs = [h / 2**i for i in range(RICHARDSON_LEVELS)]
         if on_lower_bound(design, result.p_kpa, name):
             f0 = value(name, 0.0)
-            fs = {k: value(name, k) for k in {c * s_ for s_ in steps for c in (1.0, 2.0)}}
-            ds = [(-3.0 * f0 + 4.0 * fs[s_] - fs[2 * s_]) / (2.0 * s_) for s_ in steps]
+            fs = {k: value(name, k) for k in {c * s_ for s_ in hs for c in (1.0, 2.0)}}
+            ds = [(-3.0 * f0 + 4.0 * fs[s_] - fs[2 * s_]) / (2.0 * s_) for s_ in hs]
             orders = range(2, 2 + RICHARDSON_LEVELS)  # error h^2, h^3, ...
         else:
-            ds = [(value(name, s_) - value(name, -s_)) / (2.0 * s_) for s_ in steps]
+            ds = [(value(name, s_) - value(name, -s_)) / (2.0 * s_) for s_ in hs]
             orders = range(2, 2 + 2 * RICHARDSON_LEVELS, 2)  # error h^2, h^4, ...
         for q in list(orders)[: RICHARDSON_LEVELS - 1]:
             w = 2.0**q

@@ -117,6 +117,8 @@ def build_result(prob: ChainProblem, pt: KKTPoint, status: Status, nit: int, met
         max_contraction=prob.free_h,
         method=method,
         multipliers=pt.lam,
+        design=d,
+        active_bounds=tuple(prob.active),
     )
 
 

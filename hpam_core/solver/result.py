@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..design import MuscleDesign
 from .status import Status
 
 
@@ -53,6 +54,10 @@ class SolveResult:
     max_contraction: bool
     method: str
     multipliers: np.ndarray = field(repr=False)
+    # the design solved for and the azimuth bounds (link, side) held as equalities at the
+    # solution, in the order of multipliers[N - 1:] (what hpam_core.sensitivities needs)
+    design: MuscleDesign | None = field(default=None, repr=False)
+    active_bounds: tuple[tuple[int, int], ...] = ()
 
     def __repr__(self) -> str:  # short, readable
         return (

@@ -1,5 +1,6 @@
 """Exact design sensitivities (implicit function theorem on the KKT system, issue 13)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -172,12 +173,63 @@ def test_bad_input():
         sensitivities(res, d, hold="p")
     with pytest.raises(ValueError, match="MuscleDesign"):
         sensitivities(res, "table1-a60")
-    with pytest.raises(ValueError, match="N = 20"):
-        sensitivities(res, d.with_(n_joints=20))
-    with pytest.raises(ValueError, match="lids"):
+    with pytest.raises(ValueError, match="differs"):
         sensitivities(res, d.with_(r_mm=24.0))
+    bare = dataclasses.replace(res, design=None)  # a result that does not carry its design
+    with pytest.raises(ValueError, match="pass design"):
+        sensitivities(bare)
+    with pytest.raises(ValueError, match="N = 20"):
+        sensitivities(bare, d.with_(n_joints=20))
+    with pytest.raises(ValueError, match="lids"):
+        sensitivities(bare, d.with_(r_mm=24.0))
+    assert sensitivities(bare, d) == sensitivities(res) == sensitivities(res, d)
     bad = solve(d, 50.0, eps=0.1, options={"maxiter": 1})
     assert not bad.success
     with pytest.raises(ValueError, match="converged"):
         sensitivities(bad, d)
     assert math.isfinite(sensitivities(res, d)["r_mm"])
+
+
+def _held_resolve(design, p_kpa, h_mm, P0, active):
+    """Newton on the KKT equations with the azimuth bounds ``active`` held (a reference the
+    solver cannot give: warm-started, it leaves the bound for another maximum)."""
+    import scipy.linalg as sla
+
+    from hpam_core.solver.kkt import kkt_point
+    from hpam_core.solver.problem import ChainProblem
+
+    prob = ChainProblem(design, p_kpa, h_mm)
+    prob.active[:] = list(active)
+    x = prob.pack(P0)
+    for _ in range(30):
+        P = prob.joints(x)
+        pt = kkt_point(prob, P)
+        n, m = pt.J.shape[1], pt.J.shape[0]
+        K = np.block([[pt.W, pt.J.T], [pt.J, np.zeros((m, m))]])
+        r = np.concatenate([pt.G[prob.cols] + pt.J.T @ pt.lam, prob.cons(P)[0]])
+        dx = sla.solve(K, -r)[:n]
+        x = x + dx
+        if np.max(np.abs(dx)) <= 1e-15 * design.h_max_mm:
+            break
+    P = prob.joints(x)
+    pt = kkt_point(prob, P)
+    assert pt.stat < 1e-12 and pt.cres < 1e-12
+    return prob.force(pt.G, pt.lam, P)
+
+
+def test_held_azimuth_bound_terms_match_differences_of_the_held_kkt_solution():
+    """alpha = 179 deg, fixed height: the first link is held on theta = alpha + pi, whose
+    direction turns with alpha (the bound terms of the tangent system)."""
+    d = paper_design(5.0, 179.0, fiber_bending=False)
+    res = solve(d, 50.0, eps=0.05, options=DIFFERENCE_OPTIONS)
+    assert res.success and res.active_bounds == ((0, 1),)
+    t = tangents(res)
+    exact = dict(zip(t.names, t.output))
+    names = ["alpha_deg", "r_mm", "h_max_mm", "p_kpa"]
+
+    def answer(dd, p):
+        return _held_resolve(dd, p, dd.h_max_mm * (1.0 - res.eps), res.joints, t.active)
+
+    fd = difference_sensitivities(res, names=names, expected=exact, answer=answer)
+    for name in names:
+        assert exact[name] == pytest.approx(fd[name], rel=REL_TOL), name
