@@ -170,18 +170,20 @@ def held_resolve(design, p_kpa, h_mm, P0, active, iters=40):
     return prob.force(pt.G, pt.lam, P)
 
 
+# results that hold bounds with the solver of this commit (which ones do depends on its path;
+# the section skips a case that holds none)
 HELD = {
-    "h/r=5 a170 t=1": (paper_design(5.0, 170.0, t_mm=1.0), None),
-    "h/r=5 a170 t=1 no-bend": (paper_design(5.0, 170.0, t_mm=1.0, fiber_bending=False), 0.05),
+    "h/r=5 a170 t=1": (paper_design(5.0, 170.0, t_mm=1.0), 0.05),
+    "h/r=5 a179 t=1": (paper_design(5.0, 179.0, t_mm=1.0), None),
+    "h/r=5 a179 t=1 no-bend": (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),
     "h/r=5 a179 t=0": (paper_design(5.0, 179.0), None),
-    "h/r=5 a179 t=0 no-bend": (paper_design(5.0, 179.0, fiber_bending=False), 0.05),
+    "h/r=5 a179 t=0 no-bend": (paper_design(5.0, 179.0, fiber_bending=False), None),
 }
 # At alpha = 179 deg the relaxed waist is r cos(89.5 deg) = 0.087 mm and the first rubber
 # (t -> 0+) bends the answer on a scale of ~1e-7 mm of t (measured: one-sided differences at
-# h = 1e-6, 1e-7, 1e-8, 1e-9 mm give 598, 644.5, 645.615, 645.6280 against the exact 645.6282):
-# the t step there is 1e-9 mm (free height), 1e-8 mm (fixed height: the force's noise, ~1e-14
-# of F, needs the longer step; 1e-7 ... 1e-8 mm agree to 2e-8 there).
-HELD_STEPS = {"h/r=5 a179 t=0": {"t_mm": 1e-9}, "h/r=5 a179 t=0 no-bend": {"t_mm": 1e-8}}
+# h = 1e-6, 1e-7, 1e-8, 1e-9 mm gave 598, 644.5, 645.615, 645.6280 against the exact 645.6282):
+# the t step there is 1e-9 mm.
+HELD_STEPS = {"h/r=5 a179 t=0": {"t_mm": 1e-9}, "h/r=5 a179 t=0 no-bend": {"t_mm": 1e-9}}
 
 
 def held():
@@ -195,8 +197,9 @@ def held():
         value = res.eps if eps is None else res.force_n
         print(f"\n   {name}, {'free' if eps is None else 'fixed'} height; bounds held (link, "
               f"side): {list(t.active)}, multipliers {np.round(res.multipliers[d.n_joints - 1:], 4)}")
+        other = " (another maximum)" if abs(again.f - res.f) > 1e-9 * abs(res.f) else ""
         print(f"   note: hpam solve from this result: success {again.success}, f {again.f:.6f} vs "
-              f"{res.f:.6f} N mm, {len(again.active_bounds)} bounds held (another maximum)")
+              f"{res.f:.6f} N mm, {len(again.active_bounds)} bounds held{other}")
         if not t.active:
             print("   (no bound held: skipped)")
             continue

@@ -304,6 +304,10 @@ ALPHA_BOUND_STEP_DEG = 1e-3
 #: Steps h, h/2, h/4 of the Richardson table: central differences to O(h^6), one-sided to O(h^4).
 RICHARDSON_LEVELS = 3
 
+#: Near alpha = 180 deg the waist r cos(alpha/2) closes: alpha steps stay under this fraction of
+#: the distance to 180 deg.
+ALPHA_TOP_FRACTION = 0.02
+
 #: Smallest relative change of the answer a differenced step should make (with ``expected``):
 #: at 1e-5 the solver's ~1e-14 noise is ~1e-9 of the difference. Steps widen at most MAX_WIDEN x
 #: (only the weak fiber fields need it: E I enters linearly, d as d^4, which central
@@ -407,6 +411,8 @@ def difference_sensitivities(
             change = abs(expected[name]) * h / abs(base)
             h *= min(max(MIN_CHANGE / change, 1.0), MAX_WIDEN) if change < MAX_CHANGE else (
                 MAX_CHANGE / change)
+        if name == "alpha_deg" and not (steps and name in steps):
+            h = min(h, ALPHA_TOP_FRACTION * (180.0 - design.alpha_deg))
         hs = [h / 2**i for i in range(RICHARDSON_LEVELS)]
         if on_lower_bound(design, result.p_kpa, name):
             f0 = value(name, 0.0)

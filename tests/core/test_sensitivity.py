@@ -214,21 +214,35 @@ def _held_resolve(design, p_kpa, h_mm, P0, active):
     P = prob.joints(x)
     pt = kkt_point(prob, P)
     assert pt.stat < 1e-12 and pt.cres < 1e-12
+    if h_mm is None:
+        return 1.0 - P[-1, 2] / design.h_max_mm
     return prob.force(pt.G, pt.lam, P)
 
 
 def test_held_azimuth_bound_terms_match_differences_of_the_held_kkt_solution():
-    """alpha = 179 deg, fixed height: the first link is held on theta = alpha + pi, whose
-    direction turns with alpha (the bound terms of the tangent system)."""
-    d = paper_design(5.0, 179.0, fiber_bending=False)
-    res = solve(d, 50.0, eps=0.05, options=DIFFERENCE_OPTIONS)
-    assert res.success and res.active_bounds == ((0, 1),)
+    """Results with links held on the bound theta = alpha + pi, whose direction turns with alpha
+    (the bound terms of the tangent system). Which such result the solver returns depends on its
+    path, so the first of a few candidates that holds one is taken."""
+    candidates = [
+        (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),
+        (paper_design(5.0, 170.0, t_mm=1.0), 0.05),
+        (paper_design(5.0, 179.0, fiber_bending=False), 0.05),
+        (paper_design(5.0, 179.0, fiber_bending=False), None),
+    ]
+    for d, eps in candidates:
+        res = solve(d, 50.0, eps=eps, options=DIFFERENCE_OPTIONS)
+        if res.success and any(side == 1 for _, side in res.active_bounds):
+            break
+    else:
+        pytest.fail("no candidate holds a theta = alpha + pi bound any more: pick new ones")
     t = tangents(res)
+    assert t.active == res.active_bounds
     exact = dict(zip(t.names, t.output))
     names = ["alpha_deg", "r_mm", "h_max_mm", "p_kpa"]
 
     def answer(dd, p):
-        return _held_resolve(dd, p, dd.h_max_mm * (1.0 - res.eps), res.joints, t.active)
+        h = None if eps is None else dd.h_max_mm * (1.0 - res.eps)
+        return _held_resolve(dd, p, h, res.joints, t.active)
 
     fd = difference_sensitivities(res, names=names, expected=exact, answer=answer)
     for name in names:
