@@ -9,6 +9,12 @@
     env = gymnasium.make("hpam/Worm-v0", n_segments=4, control_period_s=0.01,
                          max_episode_steps=1000)  # 10 s at 0.01 s
 
+Native vector envs (many worlds stepped on threads by ``mujoco.batch.Batch``,
+:mod:`hpam_robot.envs.vector`)::
+
+    envs = gymnasium.make_vec("hpam/Worm-v0", num_envs=64, vectorization_mode="vector_entry_point",
+                              num_threads=2)
+
 ``gymnasium.make("hpam_robot.envs:hpam/Worm-v0")`` works without importing anything first
 (Gymnasium imports the module before the lookup), and the entry points are plain strings, so the
 env modules are only imported when an env is made. Keyword arguments of ``make`` go to the env's
@@ -20,6 +26,10 @@ from __future__ import annotations
 ENV_IDS = {
     "hpam/Worm-v0": "hpam_robot.envs.worm_v0:WormEnv",
     "hpam/Arm-v0": "hpam_robot.envs.arm_v0:ArmEnv",
+}
+VECTOR_ENTRY_POINTS = {
+    "hpam/Worm-v0": "hpam_robot.envs.vector:WormVectorEnv",
+    "hpam/Arm-v0": "hpam_robot.envs.vector:ArmVectorEnv",
 }
 
 MAX_EPISODE_STEPS = {
@@ -39,9 +49,10 @@ def register_envs() -> None:
     for env_id, entry_point in ENV_IDS.items():
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry_point,
-                               max_episode_steps=MAX_EPISODE_STEPS[env_id])
+                               max_episode_steps=MAX_EPISODE_STEPS[env_id],
+                               vector_entry_point=VECTOR_ENTRY_POINTS[env_id])
 
 
 register_envs()
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "register_envs"]
+__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "VECTOR_ENTRY_POINTS", "register_envs"]

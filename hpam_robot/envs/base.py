@@ -181,10 +181,20 @@ class MuscleEnv(gym.Env):
         return self._reset_robot(options)
 
     def step(self, action):
+        cmd = self._command_from(action)
+        self.robot.step(self.frame_skip)
+        return self._after_physics(cmd)
+
+    def _command_from(self, action) -> NDArray:
+        """First half of a step: the action's commanded pressures (kPa), set on the robot."""
         cmd = _common.action_to_kpa(action, self.robot.n_muscles, self.p_kpa_max)
         self._command[:] = cmd
         self.robot.set_pressures(cmd)
-        self.robot.step(self.frame_skip)
+        return cmd
+
+    def _after_physics(self, cmd: NDArray):
+        """Second half of a step, after the ``frame_skip`` physics steps (run by :meth:`step`, or
+        by a vector env on its batch): observation, reward, termination, truncation, info."""
         self._observe()
         reason = self._failure()
         obs, reward, info = self._outcome(cmd, reason)

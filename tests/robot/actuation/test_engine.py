@@ -198,3 +198,30 @@ def test_a_shared_object_in_the_cache_cannot_change_what_robots_run(tmp_path):
     libs = out.stdout.split()
     assert str(plugin.library_path()) in libs
     assert not [lib for lib in libs if lib.startswith(str(tmp_path))]
+
+
+def test_batch_on_threads_is_a_loop_over_single_worlds(worm_curves):
+    """mujoco.batch.Batch of in-engine worms, 2 threads: bit-identical to stepping each world
+    alone (pressures in the state rows)."""
+    import mujoco.batch
+
+    w = Worm(WormConfig(n_muscles=3), curves=worm_curves)
+    m = w.model
+    rng = np.random.default_rng(11)
+    nsim, mus = 4, w.bank.actuator_ids
+    ctrl = rng.uniform(0, 50, (3, nsim, mus.size))
+    batch = mujoco.batch.Batch(m, nsim, 2)
+    batch.reset()
+    bctrl = batch.bind("ctrl")
+    for u in ctrl:
+        bctrl[:, mus] = u
+        batch.step(nstep=150)
+    for i in range(nsim):
+        d = mujoco.MjData(m)
+        for u in ctrl:
+            d.ctrl[mus] = u[i]
+            mujoco.mj_step(m, d, 150)
+        row = np.empty(mujoco.mj_stateSize(m, STATE))
+        mujoco.mj_getState(m, d, row, STATE)
+        np.testing.assert_array_equal(batch.state[i], row)
+        assert np.all(d.act > 1.0)

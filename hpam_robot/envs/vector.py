@@ -1,0 +1,205 @@
+"""Native Gymnasium vector envs of the hpam robots: many worlds stepped on threads by
+:class:`mujoco.batch.Batch`.
+
+``gymnasium.make_vec("hpam/Worm-v0", num_envs=64, vectorization_mode="vector_entry_point")``
+(and ``hpam/Arm-v0``) builds a :class:`WormVectorEnv` (:class:`ArmVectorEnv`). It holds
+``num_envs`` single envs (their robots' MjData, the observation, reward and info code) and one
+persistent ``mujoco.batch.Batch`` of their model. A step
+
+1. turns each action into commanded pressures with the single env's own code and writes them to
+   that world's controls in the batch (the muscles run inside MuJoCo, so the controls are all a
+   world needs);
+2. steps every world ``frame_skip`` physics steps on ``num_threads`` threads (the batch's results
+   are bit-identical to a loop over single worlds at any thread count);
+3. copies each world back into its env's MjData (``Batch.get_data``: state and derived fields, as
+   ``mj_step`` leaves them) and lets the env compute observation, reward and info.
+
+So observations, rewards, terminations, truncations and infos are those of a loop over the
+single envs (``tests/robot/envs/test_vector.py`` checks them bit for bit against
+``gymnasium.vector.SyncVectorEnv``). Autoreset is Gymnasium 1.x's default, next step: the step
+after an episode ends resets that world (reward 0, not terminated or truncated, the reset's
+observation and info). ``max_episode_steps`` (from ``make_vec`` or the registration, as for ``gymnasium.make``)
+truncates an episode as ``gymnasium.wrappers.TimeLimit`` does. Every other keyword argument
+goes to each single env.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, ClassVar
+
+import mujoco
+import mujoco.batch
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .arm_v0 import ArmEnv
+from .base import MuscleEnv
+from .worm_v0 import WormEnv
+
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+class MuscleVectorEnv(VectorEnv):
+    """``num_envs`` copies of ``env_class`` on one persistent ``mujoco.batch.Batch``.
+
+    Parameters
+    ----------
+    num_envs : int, in [1, 4096]
+    num_threads : int or None
+        Threads the batch steps the worlds on, in [1, 256]; None: the CPU count, at most
+        ``num_envs``. Results do not depend on it.
+    max_episode_steps : int or None
+        Truncate after this many steps of an episode (as ``TimeLimit``), in [1, 1e9]; None: no
+        time limit.
+    **env_kwargs : the single env's arguments (``render_mode`` is not supported here)
+    """
+
+    env_class: ClassVar[type[MuscleEnv]] = MuscleEnv
+    metadata: ClassVar[dict] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(self, num_envs: int, *, num_threads: int | None = None,
+                 max_episode_steps: int | None = None, **env_kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
+                not 1 <= num_envs <= 4096:
+            raise ValueError(f"num_envs must be an integer in [1, 4096], got {num_envs!r}")
+        if num_threads is None:
+            num_threads = max(1, min(int(num_envs), os.cpu_count() or 1))
+        if isinstance(num_threads, bool) or not isinstance(num_threads, (int, np.integer)) or \
+                not 1 <= num_threads <= 256:
+            raise ValueError(f"num_threads must be an integer in [1, 256] or None, got "
+                             f"{num_threads!r}")
+        if max_episode_steps is not None and (
+                isinstance(max_episode_steps, bool) or
+                not isinstance(max_episode_steps, (int, np.integer)) or
+                not 1 <= max_episode_steps <= 1e9):
+            raise ValueError(f"max_episode_steps must be an integer in [1, 1e9] or None, got "
+                             f"{max_episode_steps!r}")
+        if env_kwargs.get("render_mode") is not None:
+            raise ValueError("render_mode: the vector env does not render; use a single env")
+        self.num_envs = int(num_envs)
+        self.num_threads = int(num_threads)
+        self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
+        self.envs = [self.env_class(**env_kwargs) for _ in range(self.num_envs)]
+        e0 = self.envs[0]
+        for e in self.envs:
+            if e.robot.actuation != "engine":
+                raise ValueError("the vector env needs the in-engine actuator")
+        self.single_observation_space = e0.observation_space
+        self.single_action_space = e0.action_space
+        self.observation_space = batch_space(e0.observation_space, self.num_envs)
+        self.action_space = batch_space(e0.action_space, self.num_envs)
+        self.metadata = {**type(self).metadata, "render_fps": e0.metadata["render_fps"]}
+        self.render_mode = None
+        self.spec = None
+        self.frame_skip = e0.frame_skip
+        self.batch = mujoco.batch.Batch(e0.model, self.num_envs, self.num_threads,
+                                        persistent=True)
+        self._state = self.batch.state  # (num_envs, nstate): the worlds' integration state rows
+        self._ctrl = self.batch.bind("ctrl")
+        self._obs = np.zeros((self.num_envs,) + e0.observation_space.shape,
+                             dtype=e0.observation_space.dtype)
+        self._rewards = np.zeros(self.num_envs)
+        self._terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        self._autoreset = np.zeros(self.num_envs, dtype=np.bool_)
+        self._elapsed = np.zeros(self.num_envs, dtype=np.int64)
+
+    # ---- worlds <-> batch ----------------------------------------------------------------------
+    def _load(self, ids: list[int]) -> None:
+        """Make the batch's worlds ``ids`` those of their envs (after the envs' resets)."""
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)  # fresh MjData: no warnings
+        for i in ids:
+            e = self.envs[i]
+            mujoco.mj_getState(e.model, e.data, self._state[i], _STATE)
+
+    def _reset_env(self, i: int, seed=None, options=None):
+        obs, info = self.envs[i].reset(seed=seed, options=options)
+        self._elapsed[i] = 0
+        return obs, info
+
+    # ---- Gymnasium API -------------------------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None):
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"seed: a list of {self.num_envs} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(self.num_envs, dtype=np.bool_)
+        elif not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and
+                  mask.shape == (self.num_envs,)):
+            raise ValueError(f"options['reset_mask'] must be a bool array of shape "
+                             f"({self.num_envs},)")
+        infos: dict[str, Any] = {}
+        ids = [int(i) for i in np.flatnonzero(mask)]
+        for i in ids:
+            self._obs[i], info = self._reset_env(i, seeds[i], options or None)
+            infos = self._add_info(infos, info, i)
+        self._load(ids)
+        self._autoreset[ids] = False
+        return self._obs.copy(), infos
+
+    def step(self, actions):
+        actions = np.asarray(actions)
+        if actions.shape[:1] != (self.num_envs,):
+            raise ValueError(f"actions must have shape ({self.num_envs}, ...), got "
+                             f"{actions.shape}")
+        resets = [int(i) for i in np.flatnonzero(self._autoreset)]
+        active = [int(i) for i in np.flatnonzero(~self._autoreset)]
+        cmds = {}
+        for i in active:
+            e = self.envs[i]
+            cmds[i] = e._command_from(actions[i])  # the env's checks and its ctrl
+            self._ctrl[i] = e.data.ctrl
+        if active:
+            self.batch.step(active, nstep=self.frame_skip)
+        infos: dict[str, Any] = {}
+        for i in range(self.num_envs):
+            if self._autoreset[i]:
+                self._obs[i], info = self._reset_env(i)
+                self._rewards[i] = 0.0
+                self._terminations[i] = self._truncations[i] = False
+            else:
+                e = self.envs[i]
+                self.batch.get_data(i, e.data)
+                (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
+                 info) = e._after_physics(cmds[i])
+                self._elapsed[i] += 1
+                if self.max_episode_steps is not None and \
+                        self._elapsed[i] >= self.max_episode_steps:
+                    self._truncations[i] = True
+            infos = self._add_info(infos, info, i)
+        if resets:
+            self._load(resets)
+        self._autoreset = np.logical_or(self._terminations, self._truncations)
+        return (self._obs.copy(), self._rewards.copy(), self._terminations.copy(),
+                self._truncations.copy(), infos)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        for e in self.envs:
+            e.close()
+
+
+class WormVectorEnv(MuscleVectorEnv):
+    """``hpam/Worm-v0`` as a native vector env (see the module docstring and
+    :class:`~hpam_robot.envs.worm_v0.WormEnv` for the spaces, rewards and arguments)."""
+
+    env_class = WormEnv
+
+
+class ArmVectorEnv(MuscleVectorEnv):
+    """``hpam/Arm-v0`` as a native vector env (see the module docstring and
+    :class:`~hpam_robot.envs.arm_v0.ArmEnv` for the spaces, rewards and arguments)."""
+
+    env_class = ArmEnv
+
+
+__all__ = ["ArmVectorEnv", "MuscleVectorEnv", "WormVectorEnv"]
