@@ -3,9 +3,9 @@
 r in [1, 100] mm, h/r in [0.5, 10], alpha in [0, 175) deg, t in {0, 0.5, 1, 3} mm, N in
 {3, ..., 45}, p in [1, 316] kPa, both stretch measures, the Table 1 fibers (bending on). A case
 fails when a sweep raises ConvergenceError (a solve that did not converge is never returned as an
-answer) or returns non-finite values or F < 0. Prints the failure count and every failing case.
-Informational: tiny muscles whose wall is as thick as their radius, or chains of 3-4 joints,
-are outside what the thin-shell link model is for.
+answer) or returns non-finite values or F < 0. Designs MuscleDesign refuses (a wall thicker than
+the end radius: the thin-shell model ends there) are counted apart, not as failures. Prints the
+failure count (target 0, exit status 1 otherwise), every failing case and every refused one.
 
     python benchmarks/bench_fuzz.py [--cases 150] [--seed 1]
 """
@@ -27,6 +27,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rng = np.random.default_rng(args.seed)
     fails = []
+    refused = []
     t0 = time.perf_counter()
     for _ in range(args.cases):
         N = int(rng.choice([3, 4, 6, 10, 20, 30, 45]))
@@ -36,8 +37,12 @@ def main(argv=None) -> int:
         t = float(rng.choice([0.0, 0.5, 1.0, 3.0]))
         p = float(10 ** rng.uniform(0, 2.5))
         st = str(rng.choice(["meridian", "paper"]))
-        d = MuscleDesign(r_mm=r, h_max_mm=x * r, alpha_deg=a, t_mm=t, n_joints=N, stretch=st)
         case = f"N={N:>2} r={r:6.2f} h/r={x:5.2f} alpha={a:6.1f} t={t:3.1f} p={p:6.1f} {st:>8}"
+        try:
+            d = MuscleDesign(r_mm=r, h_max_mm=x * r, alpha_deg=a, t_mm=t, n_joints=N, stretch=st)
+        except ValueError as exc:  # outside the model (a wall thicker than the radius)
+            refused.append(f"{case}: {str(exc)[:60]}")
+            continue
         try:
             s = sweep(d, p, 8)
         except ConvergenceError as exc:
@@ -45,10 +50,13 @@ def main(argv=None) -> int:
             continue
         if not (np.all(np.isfinite(s.force_n)) and np.all(s.force_n >= 0)):
             fails.append(f"{case}: F < 0 or non-finite (min {np.min(s.force_n):.3g} N)")
-    print(f"{len(fails)} failures of {args.cases} random designs ({time.perf_counter() - t0:.1f} s)")
+    print(f"{len(fails)} failures of {args.cases - len(refused)} random designs "
+          f"({len(refused)} more refused by MuscleDesign; {time.perf_counter() - t0:.1f} s)")
     for f in fails:
-        print("  " + f)
-    return 0
+        print("  FAIL " + f)
+    for f in refused:
+        print("  refused " + f)
+    return 1 if fails else 0
 
 
 if __name__ == "__main__":

@@ -8,7 +8,6 @@ O(step^2) of the answer, so Newton needs two or three iterations).
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -16,8 +15,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._blas import single_thread_blas
+from .branch import extrapolate as _extrapolate
+from .branch import max_contraction, rest_branch_max, solve_fixed
 from .design import MuscleDesign
-from .solver import ConvergenceError, SolveResult, solve
+from .solver import ConvergenceError, SolveResult, Status
+
+__all__ = ["SweepResult", "default_fractions", "max_contraction", "sweep", "sweep_pressures"]
 
 
 @dataclass(frozen=True)
@@ -46,24 +49,6 @@ class SweepResult:
         return int(self.nit.sum()) + self.max_result.nit
 
 
-def _extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) -> np.ndarray | None:
-    """Lagrange extrapolation of the last (up to 3) shapes to height h, in u = sqrt(eps): the
-    shapes move like sqrt(eps) near the relaxed state and are smooth in u, so the next start is
-    O(step^k) from its answer with k previous points."""
-    if not prev:
-        return None
-    us = [math.sqrt(max(1.0 - hp / h_max, 0.0)) for hp, _ in prev]
-    u = math.sqrt(max(1.0 - h / h_max, 0.0))
-    out = np.zeros_like(prev[0][1])
-    for i, (ui, (_, Pi)) in enumerate(zip(us, prev)):
-        w = 1.0
-        for j, uj in enumerate(us):
-            if j != i:
-                w *= (u - uj) / (ui - uj)
-        out += w * Pi
-    return out
-
-
 def default_fractions(n: int) -> np.ndarray:
     """n fractions of eps_max in (0, 1], evenly spaced, ending at 1."""
     return np.arange(1, n + 1) / n
@@ -90,7 +75,10 @@ def sweep(
     maximum-contraction solve (a neighbouring pressure's shape).
 
     The maximum contraction is the first zero of F on the branch that starts at the relaxed
-    state (if a free-height solve lands on another branch, the sweep corrects it).
+    state (:func:`hpam_core.branch.max_contraction`; if a free-height solve lands on another
+    branch, the sweep corrects it, and it never returns F < 0 below eps_max). A design that
+    pressure cannot contract measurably (status NO_CONTRACTION) gives eps = 0 and F = 0 at
+    every point.
     """
     t0 = time.perf_counter()
     opts = {"eig": False, **(options or {})}
@@ -104,58 +92,13 @@ def sweep(
                       max_x0=max_x0)
 
 
-def max_contraction(
-    design: MuscleDesign,
-    p_kpa: float,
-    *,
-    method: str = "newton",
-    options: dict | None = None,
-    x0: np.ndarray | None = None,
-) -> SolveResult:
-    """The maximum contraction (free height), robustly: a free-height solve (from ``x0``, e.g.
-    the maximum at a nearby pressure, then cold), and if that fails, a continuation from rest:
-    fixed heights at growing eps (steps of 0.03 in sqrt(eps), warm-started) until F <= 0, then
-    the free-height solve from the last point with F > 0. Raises ConvergenceError if all fail."""
-    if x0 is not None:
-        res = solve(design, p_kpa, method=method, options=options, x0=x0)
-        if res.success:
-            return res
-    res = solve(design, p_kpa, method=method, options=options)
-    if res.success:
-        return res
-    prev: list[tuple[float, np.ndarray]] = []
-    last = None
-    for k in range(1, 40):
-        e = (0.03 * k) ** 2
-        if e >= 0.99:
-            break
-        h = design.h_max_mm * (1.0 - e)
-        r = solve(design, p_kpa, h, method=method, options=options,
-                  x0=_extrapolate(prev, h, design.h_max_mm))
-        if not r.success:
-            break
-        if r.force_n <= 0.0:
-            break
-        last = r
-        prev = (prev + [(h, r.joints)])[-3:]
-    if last is not None:
-        r2 = solve(design, p_kpa, method=method, options=options, x0=last.joints)
-        if r2.success:
-            return r2
-    raise ConvergenceError(
-        f"maximum-contraction solve failed (cold and by continuation): {res.message}", res
-    )
-
-
 def _march(design, p_kpa, heights, order, prev, method, opts, results):
     """Solve the heights in ``order`` with warm starts extrapolated from ``prev``. Returns the
     index that failed (warm and cold), or None."""
     for i in order:
         h = heights[i]
         x0 = _extrapolate(prev, h, design.h_max_mm)
-        res = solve(design, p_kpa, h, method=method, x0=x0, options=opts)
-        if not res.success and x0 is not None:
-            res = solve(design, p_kpa, h, method=method, options=opts)  # cold retry
+        res = solve_fixed(design, p_kpa, h, x0, method=method, options=opts)
         if not res.success:
             return i, res
         results[i] = res
@@ -168,6 +111,8 @@ def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None
     retried = rmax is not None
     if rmax is None:
         rmax = max_contraction(design, p_kpa, method=method, options=opts, x0=max_x0)
+    if rmax.status == Status.NO_CONTRACTION:
+        return _no_contraction_sweep(design, p_kpa, fr, rmax, keep_joints, progress, t0)
     eps = fr * rmax.eps
     m = eps.size
     heights = design.h_max_mm * (1.0 - eps)
@@ -189,15 +134,20 @@ def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None
             )
     F = np.array([r.force_n for r in results])
     neg = np.nonzero(F[:-1] < 0.0)[0] if fr[-1] == 1.0 else np.nonzero(F < 0.0)[0]
-    if neg.size and not retried:
+    if neg.size:
         # F < 0 before eps_max: the free-height solve found a maximum on another branch. The
-        # muscle contracting from rest stops where F first reaches 0: solve the free height
-        # from the last point before that crossing, and lay the grid again.
+        # muscle contracting from rest stops where F first reaches 0: follow the branch from
+        # rest to that crossing, and lay the grid again.
+        if not retried:
+            r2 = rest_branch_max(design, p_kpa, method=method, options=opts)
+            if r2.eps < rmax.eps:
+                return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0,
+                              rmax=r2)
         j = int(neg[0])
-        start = results[j - 1].joints if j > 0 else results[j].joints
-        r2 = solve(design, p_kpa, method=method, x0=start, options=opts)
-        if r2.success and r2.eps < rmax.eps:
-            return _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=r2)
+        raise ConvergenceError(
+            f"F = {F[j]:.6g} N < 0 at eps = {eps[j]:.6g} below eps_max = {rmax.eps:.6g} on the "
+            f"branch followed (a force the model does not give)", results[j]
+        )
     if progress is not None:
         progress(m, m)
     return SweepResult(
@@ -212,6 +162,28 @@ def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None
         eps_max=rmax.eps,
         max_result=rmax,
         joints=np.stack([r.joints for r in results]) if keep_joints else None,
+        seconds=time.perf_counter() - t0,
+    )
+
+
+def _no_contraction_sweep(design, p_kpa, fr, rmax, keep_joints, progress, t0) -> SweepResult:
+    """The sweep of a design pressure cannot contract (eps_max reported as 0): every grid point
+    is the relaxed state with F = 0."""
+    m = fr.size
+    if progress is not None:
+        progress(m, m)
+    return SweepResult(
+        design=design,
+        p_kpa=float(p_kpa),
+        eps=np.zeros(m),
+        h_mm=np.full(m, design.h_max_mm),
+        force_n=np.zeros(m),
+        r_max_mm=np.full(m, rmax.r_max_mm),
+        volume_mm3=np.full(m, rmax.volume_mm3),
+        nit=np.zeros(m, dtype=int),
+        eps_max=0.0,
+        max_result=rmax,
+        joints=np.repeat(rmax.joints[None], m, axis=0) if keep_joints else None,
         seconds=time.perf_counter() - t0,
     )
 

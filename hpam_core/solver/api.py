@@ -18,6 +18,7 @@ from .options import (
     COARSE_N,
     COARSE_START_MIN_N,
     RESULT_SLACK,
+    ROUNDOFF_ACCEPT,
     SolverOptions,
 )
 from .problem import (
@@ -67,6 +68,10 @@ def _judge(prob: ChainProblem, pt: KKTPoint, status: Status, method: str,
     """The final status from the method's own verdict and the measured KKT conditions, the
     tangent-space eigenvalue (if asked for) and whether second-order sufficiency holds."""
     ok_first = pt.stat <= RESULT_SLACK * opts.tol and pt.cres <= RESULT_SLACK * opts.ctol
+    if method == "newton" and status == Status.CONVERGED and pt.certified:
+        # Newton stops short of tol only at the round-off floor (STALL_RATIO), within
+        # ROUNDOFF_ACCEPT of the tolerances; its stationarity is reported as measured
+        ok_first = pt.stat <= ROUNDOFF_ACCEPT * opts.tol and pt.cres <= ROUNDOFF_ACCEPT * opts.ctol
     tmax = tangent_max_eig(pt.W, pt.J) if opts.eig else None
     second_ok = pt.certified or (tmax is not None and tmax <= opts.curv_tol)
     baseline_stopped = status in (Status.CONVERGED, Status.BASELINE_FAILED)

@@ -42,7 +42,10 @@ from .options import (
     NEGATIVE_MODE_STEP_L,
     ROUNDOFF_ACCEPT,
     SADDLE_STEPS_L,
+    STALL_RATIO,
     STEP_CAP_L,
+    TRUST_GROWTH,
+    TRUST_MIN,
     SolverOptions,
 )
 from .problem import ChainProblem
@@ -89,7 +92,8 @@ def _tangent_eigen(J: np.ndarray, W: np.ndarray, m: int):
     return Y, Z, R1, w, V, ws
 
 
-def _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, curv_tol) -> np.ndarray:
+def _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, curv_tol,
+                            trust: float = 1.0) -> np.ndarray:
     """Normal step onto the constraints plus a tangent Newton step with |curvature|, each mode
     capped so that it moves no coordinate by more than STEP_CAP_L links; a negative mode moves
     at least NEGATIVE_MODE_STEP_L links.
@@ -98,15 +102,16 @@ def _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, curv_tol) -> np
     smooth mode of the chain spreads over all n variables (its unit vector has entries of
     about 1/sqrt(n)), so a coefficient cap would shrink its steps like L / sqrt(n) and the
     iteration count would grow with N (the symmetry-breaking designs of issue 13 hit the
-    iteration limit at N = 60-120 that way)."""
+    iteration limit at N = 60-120 that way). ``trust`` (0, 1] scales both caps: it shrinks
+    when the line search cut the previous flipped step, and grows back on whole steps."""
     dn = -Y @ sla.solve_triangular(R1, fo.c, trans="T")
     wmod = np.maximum(np.abs(w), CURVATURE_FLOOR * ws)
     gr = Z.T @ (Gx + W @ dn)
     modes = Z @ V
     peak = np.maximum(np.max(np.abs(modes), axis=0), 1e-300)  # per unit coefficient
-    cap = STEP_CAP_L * prob.L / peak
+    cap = trust * STEP_CAP_L * prob.L / peak
     comp = np.clip(-(V.T @ gr) / wmod, -cap, cap)
-    least = NEGATIVE_MODE_STEP_L * prob.L / peak[0]
+    least = trust * NEGATIVE_MODE_STEP_L * prob.L / peak[0]
     if w[0] < -curv_tol * ws and abs(comp[0]) < least:
         # near a saddle the gradient has no grip on the negative mode: step along it
         comp[0] = math.copysign(least, comp[0] if comp[0] != 0 else 1.0)
@@ -178,6 +183,7 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
     changes = 0
     point = None
     light_ok = opts.light_check and not opts.eig
+    trust = 1.0  # scale of the flipped-curvature step's caps
     prev: _CertifiedStep | None = None  # the previous iterate, when its certified step was whole
     for nit in range(1, opts.maxiter + 1):
         P = prob.joints(x)
@@ -198,12 +204,17 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 status = Status.CONVERGED
                 break
             f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2, banded=la.banded)  # a full iteration
+        # a whole certified Newton step that did not halve the stationarity, from a point
+        # already at round-off level: the floor of the arithmetic (the result is judged within
+        # ROUNDOFF_ACCEPT of the tolerances)
+        at_floor = (prev is not None and fo.stat > STALL_RATIO * prev.stat
+                    and fo.stat <= ROUNDOFF_ACCEPT * tol and fo.cres <= ROUNDOFF_ACCEPT * ctol)
         prev = None
         Gx = G[prob.cols]
         W = la.lagrangian_hessian(prob, -Hp, fo.lam)
         cert = la.certify(prob, W, fo)
         point = KKTPoint(P, G, fo.lam, fo.stat, fo.cres, f, W, fo.J, cert is not None)
-        converged = fo.stat <= tol and fo.cres <= ctol
+        converged = (fo.stat <= tol and fo.cres <= ctol) or at_floor
         if converged and prob.active and changes < max_changes:
             # an active bound whose multiplier has the wrong sign is released (active set)
             j = _bound_to_release(prob, fo)
@@ -242,7 +253,8 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 mu = 0.0
                 x = xe
                 continue
-            d = _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, opts.curv_tol)
+            d = _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, opts.curv_tol,
+                                        trust)
             step = None
         mu = max(mu, MERIT_MULTIPLIER_FACTOR * np.max(np.abs(fo.lam)) + MERIT_FLOOR)
         if step is not None and fo.stat <= FULL_STEP_STAT and fo.cres <= FULL_STEP_CRES:
@@ -259,6 +271,12 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 status = Status.LINE_SEARCH_FAILED
                 break
         x, alpha = found
+        if step is None and alpha > 0.0:
+            # the flipped step's box: shrink to what the line search accepted (near the
+            # straight relaxed chain the constraints curve on a scale far below a link), and
+            # regrow on whole steps
+            grow = TRUST_GROWTH if alpha == 1.0 else max(alpha, TRUST_MIN)
+            trust = min(1.0, grow * trust)
         prev = step if alpha == 1.0 else None
         if changes < max_changes and prob.update_active(prob.joints(x)):
             changes += 1  # bounds held as equalities from the next iteration on

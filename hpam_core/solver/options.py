@@ -51,6 +51,10 @@ SADDLE_STEPS_L = (0.3, 0.1, 0.03, 0.01)  # trial step lengths along the negative
 STEP_CAP_L = 0.25
 # Near a saddle the gradient has no grip on the negative mode: step at least this far along it.
 NEGATIVE_MODE_STEP_L = 0.05
+# The caps scale by a trust factor: times the accepted step length after a cut line search
+# (at least TRUST_MIN of the previous factor), times TRUST_GROWTH after a whole step, at most 1.
+TRUST_MIN = 1e-3
+TRUST_GROWTH = 2.0
 CURVATURE_FLOOR = 1e-8  # |eigenvalue| floor (relative) when curvature is flipped: no huge steps
 
 # ---- Newton: line search on the l1 merit function --------------------------------------------
@@ -62,6 +66,10 @@ MERIT_FLOOR = 1e-12
 # At round-off level no merit decrease is measurable: a step is accepted anyway when the point is
 # already within this factor of the tolerances.
 ROUNDOFF_ACCEPT = 1e3
+# Likewise a whole certified Newton step that leaves the stationarity above this fraction of its
+# start, from within ROUNDOFF_ACCEPT of the tolerances, has met the round-off floor: converged
+# (ill-conditioned near-rest chains floor at ~2e-9 and used to spin to the iteration limit).
+STALL_RATIO = 0.5
 
 # ---- starts ----------------------------------------------------------------------------------
 # Nested iteration: without a start (x0), a chain of at least COARSE_START_MIN_N joints starts from

@@ -6,7 +6,10 @@ from enum import IntEnum
 
 
 class Status(IntEnum):
-    """Outcome of :func:`hpam_core.solve`. ``CONVERGED`` (0) is the only success; the values are
+    """Outcome of :func:`hpam_core.solve`. ``CONVERGED`` (0) is the solver's only success;
+    ``NO_CONTRACTION`` (8) is the other successful outcome of a maximum contraction
+    (:func:`hpam_core.max_contraction`: pressure cannot overcome the rubber and the fiber
+    bending, eps_max is below the solver's resolution and is reported as 0). The values are
     stable (they are stored in tables' metadata and compared as integers)."""
 
     CONVERGED = 0
@@ -17,6 +20,7 @@ class Status(IntEnum):
     BASELINE_FAILED = 5
     AZIMUTH_BOUNDS_VIOLATED = 6
     BASELINE_NOT_STATIONARY = 7
+    NO_CONTRACTION = 8
 
     @property
     def message(self) -> str:
@@ -37,5 +41,10 @@ STATUS_MESSAGES: dict[Status, str] = {
     ),
     Status.BASELINE_NOT_STATIONARY: (
         "baseline optimizer stopped, but first-order conditions do not hold to the tolerance"
+    ),
+    Status.NO_CONTRACTION: (
+        "no measurable contraction: pressure cannot overcome the rubber and fiber bending "
+        "(F <= 0 already at eps = 1e-6 on the branch from rest); eps_max reported as 0, "
+        "relaxed shape, F = 0"
     ),
 }

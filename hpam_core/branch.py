@@ -1,0 +1,211 @@
+"""The branch from the relaxed state: the maximum contraction a muscle reaches from rest, and
+fixed-height solves that fall back instead of failing.
+
+A muscle inflated from rest follows one branch of equilibria f*(h): near the relaxed state the
+pressure term dominates (F ~ p / sqrt(eps) > 0), so f* rises as h falls, until F first returns
+to 0 at eps_max. Hence every point of that branch before eps_max has f > f_rest = p V_relaxed
+(the relaxed shape stores no elastic energy): a free-height maximum with f <= f_rest lies on
+another branch (at very low pressure the rubber's own buckled minima are such maxima of f, with
+F < 0 all the way from rest). :func:`max_contraction` checks that, and when the direct
+free-height solve fails or lands elsewhere, it walks the branch from rest: fixed heights at
+growing u = sqrt(eps) from EPS_RESOLVED until F <= 0, the sign change bracketed by bisection,
+then the free-height solve from the last point with F > 0.
+
+Where pressure cannot overcome the rubber and the fiber bending, eps_max is below what the
+solver resolves (EPS_RESOLVED): the result then has status ``NO_CONTRACTION`` (a success), eps 0,
+the relaxed shape and F = 0; it is never a failure and never a negative force.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .design import MuscleDesign
+from .energy import energy_terms
+from .solver import ConvergenceError, SolveResult, Status, solve
+
+# Smallest contraction the continuation probes: below it the fiber's bulge is ~1e-3 of a link and
+# the link residual tolerance (1e-9 L) no longer resolves the shape's extra length (~eps L).
+# A design whose F <= 0 already at this eps has eps_max < EPS_RESOLVED: status NO_CONTRACTION.
+EPS_RESOLVED = 1e-6
+# Continuation steps in u = sqrt(eps) (shapes move like sqrt(eps) near rest; the paper's recipe
+# of decreasing heights): from sqrt(EPS_RESOLVED), u doubles, but grows by at most U_STEP.
+U_STEP = 0.03
+EPS_CEILING = 0.99  # the continuation stops here (h -> 0)
+# The sign change of F is bracketed to this relative width in u (at most BISECTIONS halvings)
+# before the free-height solve from its F > 0 end.
+BRACKET_U_REL = 0.01
+BISECTIONS = 30
+# The SLSQP baseline (exact gradients) as the last fallback of a fixed-height solve, then polished
+# by Newton; its dense QP makes it too slow beyond this many joints.
+SLSQP_FALLBACK_MAX_N = 60
+
+
+def relaxed_objective(design: MuscleDesign, p_kpa: float) -> float:
+    """f at the relaxed shape (N mm): p V_relaxed (no rubber stretch, no fiber bending)."""
+    return energy_terms(design.relaxed_joints(), design, p_kpa / 1000.0).f
+
+
+def on_rest_branch(res: SolveResult, f_rest: float) -> bool:
+    """The necessary condition for a successful free-height result to be the maximum on the
+    branch from rest: eps > 0 and f > f_rest (f* rises from rest while F > 0)."""
+    return bool(res.success and res.eps > 0.0 and res.f > f_rest)
+
+
+def extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) -> np.ndarray | None:
+    """Lagrange extrapolation of the last (up to 3) shapes to height h, in u = sqrt(eps): the
+    shapes move like sqrt(eps) near the relaxed state and are smooth in u, so the next start is
+    O(step^k) from its answer with k previous points."""
+    if not prev:
+        return None
+    us = [math.sqrt(max(1.0 - hp / h_max, 0.0)) for hp, _ in prev]
+    u = math.sqrt(max(1.0 - h / h_max, 0.0))
+    out = np.zeros_like(prev[0][1])
+    for i, (ui, (_, Pi)) in enumerate(zip(us, prev)):
+        w = 1.0
+        for j, uj in enumerate(us):
+            if j != i:
+                w *= (u - uj) / (ui - uj)
+        out += w * Pi
+    return out
+
+
+def solve_fixed(design: MuscleDesign, p_kpa: float, h_mm: float, x0: np.ndarray | None, *,
+                method: str = "newton", options: dict | None = None) -> SolveResult:
+    """A fixed-height solve that tries harder before it fails: from ``x0``, then cold, then (for
+    Newton, N <= SLSQP_FALLBACK_MAX_N) the SLSQP baseline with exact gradients polished by Newton.
+    Returns the last attempt (check ``success``)."""
+    res = None
+    if x0 is not None:
+        res = solve(design, p_kpa, h_mm, method=method, x0=x0, options=options)
+        if res.success:
+            return res
+    res = solve(design, p_kpa, h_mm, method=method, options=options)
+    if res.success or method != "newton" or design.n_joints > SLSQP_FALLBACK_MAX_N:
+        return res
+    base = solve(design, p_kpa, h_mm, method="slsqp", x0=x0,
+                 options={**(options or {}), "jac": "exact"})
+    if not np.all(np.isfinite(base.joints)):
+        return res
+    polished = solve(design, p_kpa, h_mm, method=method, x0=base.joints, options=options)
+    return polished if polished.success else res
+
+
+def no_contraction(design: MuscleDesign, p_kpa: float, nit: int = 0) -> SolveResult:
+    """The maximum-contraction result of a design that pressure cannot contract measurably
+    (eps_max < EPS_RESOLVED): the relaxed shape, eps 0, F = 0, status NO_CONTRACTION."""
+    P = design.relaxed_joints()
+    terms = energy_terms(P, design, p_kpa / 1000.0)
+    r_max = float(np.max(np.hypot(P[:, 0], P[:, 1])))
+    st = Status.NO_CONTRACTION
+    return SolveResult(
+        joints=P, h_mm=design.h_max_mm, eps=0.0, p_kpa=float(p_kpa), f=terms.f,
+        volume_mm3=terms.volume_mm3, e_rubber=terms.e_rubber, e_fiber=terms.e_fiber,
+        force_n=0.0, r_max_mm=r_max, expansion=(r_max - design.r_mm) / design.r_mm,
+        success=True, status=st, message=st.message, nit=nit, nfev=0,
+        constraint_residual=0.0, stationarity=0.0, tangent_max_eig=None, second_order=False,
+        max_contraction=True, method="newton", multipliers=np.zeros(design.n_joints - 1),
+    )
+
+
+def _free_from(design, p_kpa, start, lo_eps, hi_eps, f_rest, method, options):
+    """The free-height solve from ``start``; accepted if it is on the branch from rest and its
+    eps lies in [lo_eps, hi_eps] (the bracket of F's sign change), else None."""
+    r = solve(design, p_kpa, method=method, x0=start, options=options)
+    slack = 1e-9
+    if on_rest_branch(r, f_rest) and lo_eps * (1 - slack) <= r.eps <= hi_eps * (1 + slack):
+        return r
+    return None
+
+
+def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton",
+                    options: dict | None = None) -> SolveResult:
+    """The maximum contraction on the branch from rest, by continuation in u = sqrt(eps) from
+    sqrt(EPS_RESOLVED) (see the module docstring). Raises ConvergenceError if the branch cannot
+    be followed."""
+    h_max = design.h_max_mm
+    f_rest = relaxed_objective(design, p_kpa)
+    nit = 0
+
+    def at(u, prev):
+        nonlocal nit
+        h = h_max * (1.0 - u * u)
+        r = solve_fixed(design, p_kpa, h, extrapolate(prev, h, h_max), method=method,
+                        options=options)
+        nit += r.nit
+        return r if r.success else None
+
+    # from EPS_RESOLVED up: u doubles (at most U_STEP a step), each solve warm-started from
+    # the previous ones, until F <= 0
+    u = math.sqrt(EPS_RESOLVED)
+    r = at(u, [])
+    while r is None and (u + U_STEP) ** 2 < EPS_CEILING:  # no start near rest: further up
+        u = min(2.0 * u, u + U_STEP)
+        r = at(u, [])
+    if r is None:
+        raise ConvergenceError("no fixed-height equilibrium found on the way from rest", None)
+    if r.force_n <= 0.0:
+        return no_contraction(design, p_kpa, nit)  # F <= 0 already at EPS_RESOLVED
+    last, u_last, prev = r, u, [(r.h_mm, r.joints)]
+    nxt = u_next = None  # the first point after ``last`` with F <= 0
+    while True:
+        un = min(2.0 * u, u + U_STEP)
+        if un * un >= EPS_CEILING:
+            break
+        r = at(un, prev)
+        if r is None:
+            break
+        u = un
+        if r.force_n <= 0.0:
+            nxt, u_next = r, u
+            break
+        last, u_last = r, u
+        prev = (prev + [(r.h_mm, r.joints)])[-3:]
+    if nxt is not None:
+        # tighten the bracket of F's sign change (bisection in u, warm from the F > 0 side) so
+        # that the free-height solve cannot slide to a neighbouring branch's maximum
+        for _ in range(BISECTIONS):
+            if u_next - u_last <= BRACKET_U_REL * u_last:
+                break
+            um = 0.5 * (u_last + u_next)
+            r = at(um, [(last.h_mm, last.joints)])
+            if r is None:
+                break
+            if r.force_n > 0.0:
+                last, u_last = r, um
+            else:
+                nxt, u_next = r, um
+    hi = 1.0 if nxt is None else nxt.eps
+    found = _free_from(design, p_kpa, last.joints, last.eps, hi, f_rest, method, options)
+    if found is None:
+        raise ConvergenceError(
+            f"maximum contraction on the branch from rest not found (F > 0 up to eps = "
+            f"{last.eps:.6g}, the free-height solve from there failed)", last
+        )
+    return found
+
+
+def max_contraction(
+    design: MuscleDesign,
+    p_kpa: float,
+    *,
+    method: str = "newton",
+    options: dict | None = None,
+    x0: np.ndarray | None = None,
+) -> SolveResult:
+    """The maximum contraction (free height) on the branch from rest: a free-height solve (from
+    ``x0``, e.g. the maximum at a nearby pressure, then cold), accepted if it converged with
+    eps > 0 and f > f_rest; otherwise :func:`rest_branch_max`. A design that pressure cannot
+    contract measurably gives a result with status NO_CONTRACTION (eps = 0, F = 0). Raises
+    ConvergenceError if the branch cannot be followed."""
+    f_rest = relaxed_objective(design, p_kpa)
+    if x0 is not None:
+        res = solve(design, p_kpa, method=method, options=options, x0=x0)
+        if on_rest_branch(res, f_rest):
+            return res
+    res = solve(design, p_kpa, method=method, options=options)
+    if on_rest_branch(res, f_rest):
+        return res
+    return rest_branch_max(design, p_kpa, method=method, options=options)

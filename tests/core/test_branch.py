@@ -1,0 +1,92 @@
+"""The branch from rest (issue 13's failure classes): low pressure, mis-branched maxima, long
+symmetry-breaking chains. Each test asserts physics: F >= 0 below eps_max, F's sign change at
+eps_max, f above the relaxed value along the branch, second-order conditions."""
+
+import numpy as np
+import pytest
+
+from hpam_core import MuscleDesign, Status, preset, solve, sweep
+from hpam_core.branch import (
+    EPS_RESOLVED,
+    max_contraction,
+    relaxed_objective,
+    rest_branch_max,
+)
+from hpam_core.design import paper_design
+from hpam_core.energy import volume
+
+
+def test_pressure_too_low_to_contract_is_reported_not_failed():
+    # 1e-6 kPa against 1 mm of rubber and bending fibers: eps_max ~ (p / stiffness)^2 << 1e-6.
+    # The free-height solve alone lands on a rubber-buckled maximum (eps 1.6 %, F < 0 from rest).
+    d = preset("table1-a60")
+    s = sweep(d, 1e-6, 8)
+    m = s.max_result
+    assert m.success and m.status == Status.NO_CONTRACTION and "no measurable" in m.message
+    assert s.eps_max == 0.0 and m.eps == 0.0 and m.force_n == 0.0
+    assert np.all(s.force_n == 0.0) and np.all(s.eps == 0.0)
+    assert m.volume_mm3 == pytest.approx(float(volume(d.relaxed_joints())))
+    # the reason, measured: on the branch from rest F <= 0 already at EPS_RESOLVED
+    assert solve(d, 1e-6, eps=EPS_RESOLVED).force_n <= 0.0
+
+
+def test_low_pressure_maximum_is_the_first_zero_of_force_from_rest():
+    # r = 10, h/r = 20, t = 2 at 0.1 kPa: a second branch crosses the one from rest; the cold
+    # free-height solve finds its maximum (eps 3.9e-4, F < 0 on the grid below it)
+    d = paper_design(20, 60, t_mm=2.0)
+    s = sweep(d, 0.1, 8)
+    assert s.max_result.success and s.max_result.status == Status.CONVERGED
+    assert s.eps_max < 3.5e-4
+    assert np.all(s.force_n >= 0.0) and np.all(s.force_n[:-1] > 0.0)
+    # just beyond eps_max, continuing from the maximum's shape, the force has turned negative
+    h = d.h_max_mm * (1.0 - 1.05 * s.eps_max)
+    beyond = solve(d, 0.1, h, x0=s.max_result.joints)
+    assert beyond.success and beyond.force_n < 0.0
+    # f* rose from rest along the branch
+    assert s.max_result.f > relaxed_objective(d, 0.1)
+
+
+def test_rest_branch_continuation_agrees_with_the_direct_solve():
+    d = preset("table1-a90")
+    direct = solve(d, 20.0)
+    walked = rest_branch_max(d, 20.0)
+    assert direct.success and walked.success
+    assert walked.eps == pytest.approx(direct.eps, abs=1e-9)
+    assert max_contraction(d, 20.0).eps == pytest.approx(direct.eps, abs=1e-9)
+
+
+@pytest.mark.parametrize("n", [45, 60])
+def test_symmetry_breaking_chain_converges_at_many_joints(n):
+    # r = 10, h_max = 30, alpha = 150, t = 0, no bending: the symmetric shape loses stability
+    # and the maximum is asymmetric; it hit the iteration limit at N = 60 (issue 13)
+    d = MuscleDesign(r_mm=10, h_max_mm=30, alpha_deg=150, t_mm=0, fiber_bending=False,
+                     n_joints=n)
+    free = solve(d, 50.0, options={"eig": True})
+    assert free.success and free.second_order and free.tangent_max_eig < 0
+    assert 0.340943 < free.eps < 0.3440  # N = 30 gives 0.340943; converging as N^-2
+    fixed = solve(d, 50.0, eps=0.16, options={"eig": True})
+    assert fixed.success and fixed.second_order
+    assert fixed.force_n == pytest.approx(14.93, rel=2e-3)
+
+
+@pytest.mark.parametrize(
+    "design,p_kpa",
+    [
+        # tiny, nearly planar (alpha 3.5 deg): round-off floor of the stationarity at 2e-9
+        (MuscleDesign(r_mm=2.0544, h_max_mm=3.2615, alpha_deg=3.471, t_mm=1.0), 1.602),
+        (MuscleDesign(r_mm=3.5697, h_max_mm=2.6675, alpha_deg=8.048, t_mm=0.5), 3.016),
+        # a 3-joint chain (one free joint) with the paper's stretch: a second branch's F > 0
+        (MuscleDesign(r_mm=4.4968, h_max_mm=38.103, alpha_deg=169.05, t_mm=1.0, n_joints=3,
+                      stretch="paper"), 1.277),
+    ],
+    ids=["tiny-planar", "tiny-a8", "three-joints"],
+)
+def test_fuzz_failures_sweep_from_rest_with_nonnegative_force(design, p_kpa):
+    s = sweep(design, p_kpa, 8)
+    m = s.max_result
+    assert m.success and m.status == Status.CONVERGED and 0.0 < s.eps_max < 0.01
+    assert np.all(s.force_n >= 0.0) and np.all(s.force_n[:-1] > 0.0)
+    assert m.f > relaxed_objective(design, p_kpa)
+    # the force changes sign at eps_max, continuing from the maximum's shape
+    beyond = solve(design, p_kpa, design.h_max_mm * (1.0 - 1.1 * s.eps_max), x0=m.joints)
+    assert beyond.success and beyond.force_n < 0.0
