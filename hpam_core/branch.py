@@ -107,6 +107,7 @@ def no_contraction(design: MuscleDesign, p_kpa: float, nit: int = 0) -> SolveRes
         success=True, status=st, message=st.message, nit=nit, nfev=0,
         constraint_residual=0.0, stationarity=0.0, tangent_max_eig=None, second_order=False,
         max_contraction=True, method="newton", multipliers=np.zeros(design.n_joints - 1),
+        design=design,
     )
 
 
