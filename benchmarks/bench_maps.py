@@ -26,7 +26,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hpam_core import preset  # noqa: E402
-from hpam_core.commands import format_table  # noqa: E402
+from hpam_core.text import format_table  # noqa: E402
 from hpam_core.executors import open_executor  # noqa: E402
 from hpam_core.maps import MapSpec, build_map, sample  # noqa: E402
 

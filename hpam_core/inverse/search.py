@@ -20,6 +20,7 @@ start, counting solves.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -27,6 +28,7 @@ import numpy as np
 import scipy.optimize as sopt
 
 from ..design import MuscleDesign
+from ..executors import open_executor
 from ..maps import MapSpec, build_map, evaluate_design, sample
 from .margins import Margins, margins, margins_from_map_entry, score, within_limit
 from .problem import DesignProblem
@@ -119,6 +121,7 @@ class _Objective:
         self.sensitivities = 0
         self.history: list[tuple[int, float]] = []  # (solves so far, best score so far)
         self.best = -np.inf
+        self.best_u: tuple | None = None
 
     def design(self, u) -> MuscleDesign:
         x = self.lo + np.clip(np.asarray(u, dtype=float), 0.0, 1.0) * self.span
@@ -138,7 +141,7 @@ class _Objective:
         self.solves += mg.solves
         self.sensitivities += mg.sensitivities
         if mg.ok and mg.score > self.best:
-            self.best = mg.score
+            self.best, self.best_u = mg.score, key
         self.history.append((self.solves, self.best))
         self.cache = {key: mg}  # the optimisers ask for the last point again, never older ones
         return mg
@@ -176,9 +179,9 @@ def refine(problem: DesignProblem, start: MuscleDesign, *, maxiter: int = REFINE
         bounds=[(0.0, 1.0)] * n + [(None, None)],
         constraints=[{"type": "ineq", "fun": cons, "jac": cons_jac}],
         options={"maxiter": maxiter, "ftol": ftol})
-    # the best feasible point seen (SLSQP's last iterate may sit a hair outside a constraint)
-    u = np.clip(res.x[:n], 0.0, 1.0)
-    return obj.design(u), obj, res
+    # the best point seen: SLSQP's last iterate may sit a hair outside a constraint, or be a
+    # worse point where a line search gave up
+    return obj.design(obj.best_u), obj, res
 
 
 def nelder_mead(problem: DesignProblem, start: MuscleDesign, *, max_solves: int = 4000,
@@ -227,11 +230,31 @@ def score_map(problem: DesignProblem, m) -> np.ndarray:
     return np.array([score(margins_from_map_entry(problem, rows[i])[0]) for i in sorted(rows)])
 
 
+def refine_candidate(problem: DesignProblem, start: MuscleDesign, start_score: float,
+                     maxiter: int = REFINE_MAXITER):
+    """Refine ``start`` and verify the result by a direct solve: (Candidate, trajectory). One
+    unit of work of :func:`design_search` (runs in a worker)."""
+    if problem.variables():
+        d, obj, res = refine(problem, start, maxiter=maxiter)
+        solves, sens, nit, msg = obj.solves, obj.sensitivities, int(res.nit), str(res.message)
+        refined, hist = obj.best, tuple(obj.history)
+    else:
+        d, solves, sens, nit, msg, refined, hist = (start, 0, 0, 0, "nothing to refine",
+                                                    start_score, ())
+    m, v, vs = _verify(problem, d)
+    return Candidate(d, m, v, start, float(start_score), float(refined), solves + vs, sens, nit,
+                     msg), hist
+
+
 def design_search(problem: DesignProblem, *, coarse: int = DEFAULT_COARSE, seed: int = 0,
                   executor=None, engine: str = "auto", workers: int | None = None,
                   scheduler: str | None = None, cache_dir=None, progress=None,
                   maxiter: int = REFINE_MAXITER) -> DesignSearch:
-    """Run the three steps of the module docstring; returns the ranked, verified candidates."""
+    """Run the three steps of the module docstring; returns the ranked, verified candidates.
+
+    The coarse map and the refinements (one per fiber count) run on ``executor`` (or one opened
+    from ``engine``, ``workers``, ``scheduler``: see :func:`hpam_core.executors.open_executor`).
+    ``cache_dir`` is the coarse map's cache (:func:`hpam_core.maps.build_map`)."""
     t0 = time.perf_counter()
     if isinstance(coarse, bool) or int(coarse) != coarse or int(coarse) < 1:
         raise ValueError(f"coarse must be an integer >= 1, got {coarse!r}")
@@ -241,43 +264,32 @@ def design_search(problem: DesignProblem, *, coarse: int = DEFAULT_COARSE, seed:
         base = problem.design({}, nf)
         designs += sample(base, ranges, int(coarse), seed=seed) if ranges else [base]
     spec = map_spec(problem)
-    cmap = build_map(designs, spec, executor=executor, engine=engine, workers=workers,
-                     scheduler=scheduler, cache_dir=cache_dir, progress=progress)
-    coarse_designs = cmap.designs()
-    scores = score_map(problem, cmap)
-    candidates = []
-    total = int(cmap.meta["solves"])
-    traj: tuple = ()
-    best_traj_score = -np.inf
-    for nf in problem.limits.n_fibers:
-        idx = [i for i, d in enumerate(coarse_designs) if d.n_fibers == nf]
-        ok = [i for i in idx if np.isfinite(scores[i])]
-        if not ok:
-            continue
-        i0 = max(ok, key=lambda i: scores[i])
-        start = coarse_designs[i0]
-        if problem.variables():
-            d, obj, res = refine(problem, start, maxiter=maxiter)
-            solves, sens, nit, msg = obj.solves, obj.sensitivities, int(res.nit), str(res.message)
-            refined = obj.best
-            hist = tuple(obj.history)
-        else:
-            d, solves, sens, nit, msg, refined, hist = start, 0, 0, 0, "nothing to refine", \
-                scores[i0], ()
-        m, v, vs = _verify(problem, d)
-        solves += vs
-        total += solves
-        candidates.append(Candidate(d, m, v, start, float(scores[i0]), float(refined), solves, sens,
-                                    nit, msg))
-        if score(m) > best_traj_score:
-            best_traj_score, traj = score(m), hist
-    if not candidates:
+    with contextlib.ExitStack() as stack:
+        if executor is None:
+            executor = stack.enter_context(
+                open_executor(engine, workers=workers, scheduler=scheduler))
+        cmap = build_map(designs, spec, executor=executor, cache_dir=cache_dir,
+                         progress=progress)
+        coarse_designs = cmap.designs()
+        scores = score_map(problem, cmap)
+        futures = []
+        for nf in problem.limits.n_fibers:
+            ok = [i for i, d in enumerate(coarse_designs)
+                  if d.n_fibers == nf and np.isfinite(scores[i])]
+            if ok:
+                i0 = max(ok, key=lambda i: scores[i])
+                futures.append(executor.submit(refine_candidate, problem, coarse_designs[i0],
+                                               float(scores[i0]), maxiter))
+        results = [f.result() for f in futures]
+    if not results:
         raise ValueError("no coarse design could be solved; widen the limits")
-    candidates.sort(key=lambda c: -c.score if np.isfinite(c.score) else np.inf)
-    return DesignSearch(problem, tuple(candidates), len(coarse_designs),
-                        int(cmap.meta["solves"]), float(np.max(scores)), total,
-                        time.perf_counter() - t0, traj)
+    coarse_solves = int(cmap.meta["solves"])
+    total = coarse_solves + sum(c.solves for c, _ in results)
+    results.sort(key=lambda ch: -ch[0].score if np.isfinite(ch[0].score) else np.inf)
+    return DesignSearch(problem, tuple(c for c, _ in results), len(coarse_designs),
+                        coarse_solves, float(np.max(scores)), total, time.perf_counter() - t0,
+                        results[0][1])
 
 
 __all__ = ["Candidate", "DesignSearch", "design_search", "map_spec", "nelder_mead", "refine",
-           "solves_to_reach"]
+           "refine_candidate", "score_map", "solves_to_reach"]
