@@ -49,7 +49,7 @@ def timestep_study(table, quick: bool) -> None:
     ref = None
     for dt in dts:
         cfg = WormConfig(timestep_s=dt)
-        w = Worm(cfg, curves=cv)
+        w = Worm(cfg, curves=cv, stability="off")  # the study shows what the guard refuses
         w.reset()
         t0 = time.perf_counter()
         tr = simulate(w, TravellingWave(), dur)
@@ -59,12 +59,12 @@ def timestep_study(table, quick: bool) -> None:
             ref = adv
         stab = []
         for name, kw in (("uniform", {}), ("bang-bang", {"bang_bang": True})):
-            w2 = Worm(cfg, curves=cv)
+            w2 = Worm(cfg, curves=cv, stability="off")
             r = random_run(w2, int(1.0 / dt), np.random.default_rng(7), max(1, round(0.01 / dt)),
                            **kw)
             stab.append(r)
         # tug of war: strong anchors (friction 1.5) hold neighbours while a muscle is re-pressurised
-        wf = Worm(cfg.with_(friction=1.5), curves=cv)
+        wf = Worm(cfg.with_(friction=1.5), curves=cv, stability="off")
         rf = random_run(wf, int(1.0 / dt), np.random.default_rng(8), max(1, round(0.02 / dt)),
                         bang_bang=True)
         stab.append(rf)

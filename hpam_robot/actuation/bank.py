@@ -358,6 +358,10 @@ class MuscleBank(TendonReadouts):
         Valve time constant tau (s) of dp/dt = (p_cmd - p) / tau, >= 0 (0: ideal valve).
     aux : sequence of AuxOutput
         Further outputs computed from the same lookup.
+    chamber : hpam_robot.actuation.chamber.ChamberModel, optional
+        The gas model (ISO 6358 valve into the muscle's volume): replaces the first-order valve
+        (``valve_tau_s`` is then unused); the command is then the regulator setpoint (kPa) or
+        the valve opening in [-1, 1], as ``chamber.gas.command`` says.
 
     Arrays owned by the bank (views are valid for its life; units in the names):
     ``command_kpa`` (n,), ``pressure_kpa`` (n,), ``output`` (n, n_fields) of the last lookup.
@@ -373,6 +377,7 @@ class MuscleBank(TendonReadouts):
         *,
         valve_tau_s: float = 0.05,
         aux: Sequence[AuxOutput] = (),
+        chamber=None,
     ) -> None:
         if model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4:
             raise ValueError(
@@ -403,6 +408,10 @@ class MuscleBank(TendonReadouts):
         # p + ((cmd - p) / tau) * tau * (1 - exp(-dt / tau)) (mj_nextActivation)
         self._tau = max(mujoco.mjMINVAL, tau)
         self._keep = 1.0 - math.exp(-model.opt.timestep / self._tau)
+        if chamber is not None and chamber.curves is not curves:
+            raise ValueError("chamber must be built on the bank's curves")
+        self.chamber = chamber
+        self._dt = model.opt.timestep
         self.command_kpa = np.zeros(n)
         self.pressure_kpa = np.zeros(n)
         self._dp = np.zeros(n)
@@ -440,12 +449,25 @@ class MuscleBank(TendonReadouts):
     # ---- commands and state ------------------------------------------------------------------
     def set_command(self, p_kpa) -> None:
         """Commanded pressures (kPa), shape (n,) or scalar, each in [0, p_kpa_max]."""
+        if self.chamber is not None and self.chamber.gas.command == "valve":
+            p = np.asarray(p_kpa, dtype=float)
+            if p.shape not in ((), (self.n,)):
+                raise ValueError(f"openings must have shape ({self.n},) or be a scalar, got "
+                                 f"{p.shape}")
+            if not np.all(np.isfinite(p)) or np.any(np.abs(p) > 1.0):
+                raise ValueError(f"valve openings must be in [-1, 1], got {p}")
+            self.command_kpa[:] = p
+            return
         self.command_kpa[:] = self.checked_command(p_kpa)
 
     def reset(self, pressure_kpa=0.0) -> None:
         """Set chamber and commanded pressures (kPa) and recompute the controls from ``data``."""
-        self.set_command(pressure_kpa)
-        self.pressure_kpa[:] = self.command_kpa
+        if self.chamber is not None and self.chamber.gas.command == "valve":
+            self.set_command(0.0)  # valves closed
+            self.pressure_kpa[:] = pressure_kpa
+        else:
+            self.set_command(pressure_kpa)
+            self.pressure_kpa[:] = self.command_kpa
         mujoco.mj_forward(self.model, self.data)
         self.apply()
 
@@ -483,7 +505,15 @@ class MuscleBank(TendonReadouts):
         self._lookup()
 
     def advance_valves(self) -> None:
-        """One timestep of the first-order valve dynamics (exact for a held command)."""
+        """One timestep of the valves: the first-order lag (exact for a held command), or the
+        gas model's explicit Euler step p += dp/dt dt (MuJoCo's Euler step of an activation)."""
+        if self.chamber is not None:
+            ids = self.actuator_ids  # gear 1 on the tendon: the tendon's length and velocity
+            rate = self.chamber.pressure_rate_kpa_s(self.pressure_kpa, self.command_kpa,
+                                                    self.data.actuator_length[ids],
+                                                    self.data.actuator_velocity[ids])
+            self.pressure_kpa[:] = self.pressure_kpa + rate * self._dt
+            return
         p, dp = self.pressure_kpa, self._dp
         if self.valve_tau_s == 0.0:
             p[:] = self.command_kpa

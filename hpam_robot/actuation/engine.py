@@ -45,7 +45,7 @@ class EngineBank(TendonReadouts):
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, curves: MuscleCurves,
-                 muscles: Sequence) -> None:
+                 muscles: Sequence, chamber=None) -> None:
         ids = []
         for it in muscles:
             i = int(it) if isinstance(it, (int, np.integer)) else \
@@ -68,6 +68,9 @@ class EngineBank(TendonReadouts):
         if np.all(adr < 0):
             self.valve_tau_s = 0.0
             self.pressure_kpa = _strided(data.ctrl, self.actuator_ids)
+        elif np.all(adr >= 0) and np.all(dyn == mujoco.mjtDyn.mjDYN_USER):
+            self.valve_tau_s = 0.0  # the gas model (the plugin's act_dot): see ``chamber``
+            self.pressure_kpa = _strided(data.act, adr)
         elif np.all(adr >= 0) and np.all(dyn == mujoco.mjtDyn.mjDYN_FILTEREXACT):
             taus = model.actuator_dynprm[self.actuator_ids, 0]
             if not np.all(taus == taus[0]):
@@ -77,19 +80,37 @@ class EngineBank(TendonReadouts):
         else:
             raise ValueError("the muscles must all be filterexact with actdim 1, or all without "
                              "activation (ideal valve)")
+        gas_dyn = np.all(dyn == mujoco.mjtDyn.mjDYN_USER)
+        if (chamber is not None) != bool(gas_dyn):
+            raise ValueError("chamber is required exactly when the muscles run the gas model "
+                             "(dyntype user)")
+        self.chamber = chamber
         self.command_kpa = _strided(data.ctrl, self.actuator_ids)
         self._force = _strided(data.actuator_force, model.actuator_outadr[self.actuator_ids])
 
     # ---- commands and state ------------------------------------------------------------------
     def set_command(self, p_kpa) -> None:
-        """Commanded pressures (kPa), shape (n,) or scalar, each in [0, p_kpa_max]."""
+        """Commanded pressures (kPa), shape (n,) or scalar, each in [0, p_kpa_max] (with the gas
+        model's valve command: openings in [-1, 1])."""
+        if self.chamber is not None and self.chamber.gas.command == "valve":
+            u = np.asarray(p_kpa, dtype=float)
+            if u.shape not in ((), (self.n,)) or not np.all(np.abs(u) <= 1.0):
+                raise ValueError(f"valve openings must be in [-1, 1] with shape ({self.n},) or "
+                                 f"a scalar, got {u}")
+            self.command_kpa[:] = u
+            return
         self.command_kpa[:] = self.checked_command(p_kpa)
 
     def reset(self, pressure_kpa=0.0) -> None:
-        """Set chamber and commanded pressures (kPa) and run ``mj_forward``."""
-        self.set_command(pressure_kpa)
-        if self.valve_tau_s > 0.0:
-            self.pressure_kpa[:] = self.command_kpa
+        """Set chamber and commanded pressures (kPa) and run ``mj_forward`` (valve command:
+        the valves closed)."""
+        if self.chamber is not None and self.chamber.gas.command == "valve":
+            self.set_command(0.0)
+            self.pressure_kpa[:] = pressure_kpa
+        else:
+            self.set_command(pressure_kpa)
+            if self.valve_tau_s > 0.0 or self.chamber is not None:
+                self.pressure_kpa[:] = self.command_kpa
         mujoco.mj_forward(self.model, self.data)
 
     def apply(self) -> None:

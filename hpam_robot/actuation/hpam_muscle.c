@@ -15,9 +15,25 @@
  *     force = pad_gain * target + (0 + (-pad_gain) * length + 0 * velocity), the arithmetic of
  *     MuJoCo's native position actuator that the numpy bank drives.
  *
+ *   - with the gas model (config attribute "gas"), a muscle has dyntype="user" and actdim 1:
+ *     its activation is the chamber pressure p (kPa, gauge) and this plugin computes its rate
+ *     dp/dt (actuator_act_dot) from the ISO 6358 valve flow into the muscle's volume (the
+ *     arithmetic of hpam_robot.actuation.chamber.ChamberModel, layout below); MuJoCo's Euler
+ *     step p + dt dp/dt integrates it. Its control is the regulator setpoint (kPa) or the valve
+ *     opening in [-1, 1].
+ *
  * Config attributes of an instance:
  *   curves     name of the <custom><numeric> field that holds the resampled curves (below)
  *   pad_gain   pad servo stiffness (N/m), needed when the instance has pad actuators
+ *   gas        name of the <custom><numeric> field of the gas model (optional)
+ *
+ * Layout of the gas field (all mjtNum), version 1:
+ *   [0] 1 (version)  [1] mode (0: regulator, 1: valve)  [2] n_p  [3] n_e (as the curves')
+ *   [4] a0  [5] a1  [6] x_hi  [7] inv_dp  [8] y_hi  [9] n (polytropic)  [10] R_s T (J/kg)
+ *   [11] k_flow = C rho0 sqrt(T0/T) (kg/(s Pa))  [12] b  [13] 1 / (1 - b)  [14] linear slope
+ *   [15] p_atm (kPa)  [16] supply (Pa, absolute)  [17] V_tube (m^3)  [18] dV/dy -> dV/dP
+ *   [19] r_lin  [20 ...] volume cells C[iy][ix][k] (m^3), k = 0..3 (c0..c3), iy in [0, n_p],
+ *   ix in [0, n_e] (padding cells past the last node have c1, c2, c3 = 0)
  *
  * Layout of the curves field (all mjtNum), version 1:
  *   [0] 1 (version)  [1] n_p  [2] n_e  [3] nf (1: force; 2: force and pad target)
@@ -38,13 +54,43 @@
 #include <mujoco/mjplugin.h>
 
 #define HPAM_HEADER 10
+#define HPAM_GAS_HEADER 20
 
 typedef struct {
   int numeric;     /* id of the curves field */
   double pad_gain; /* N/m */
+  int gas;         /* id of the gas field, -1 without the gas model */
 } hpam_instance;
 
-static const char* const hpam_attributes[] = {"curves", "pad_gain"};
+static const char* const hpam_attributes[] = {"curves", "pad_gain", "gas"};
+
+/* check the gas field against the curves' grid; its id or -1 (with a warning) */
+static int hpam_check_gas(const mjModel* m, const char* name, int n_p, int n_e) {
+  int id = mj_name2id(m, mjOBJ_NUMERIC, name);
+  if (id < 0) {
+    mju_warning("hpam.muscle: no custom numeric field named '%s'", name);
+    return -1;
+  }
+  const mjtNum* g = m->numeric_data + m->numeric_adr[id];
+  int size = m->numeric_size[id];
+  if (size < HPAM_GAS_HEADER || g[0] != 1.0 || !(g[1] == 0.0 || g[1] == 1.0) ||
+      g[2] != (double)n_p || g[3] != (double)n_e) {
+    mju_warning("hpam.muscle: numeric '%s' is not a version-1 gas field on the curves' grid",
+                name);
+    return -1;
+  }
+  if (size != HPAM_GAS_HEADER + (n_p + 1) * (n_e + 1) * 4) {
+    mju_warning("hpam.muscle: numeric '%s' has %d values, expected %d", name, size,
+                HPAM_GAS_HEADER + (n_p + 1) * (n_e + 1) * 4);
+    return -1;
+  }
+  if (!(g[9] >= 1.0 && g[10] > 0 && g[11] > 0 && g[12] >= 0 && g[12] < 1 && g[15] > 0 &&
+        g[16] > 0 && g[17] >= 0 && g[19] > g[12] && g[19] < 1)) {
+    mju_warning("hpam.muscle: numeric '%s' has an invalid header", name);
+    return -1;
+  }
+  return id;
+}
 
 static int hpam_nstate(const mjModel* m, int instance) {
   (void)m;
@@ -96,6 +142,12 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
       return -1;
     }
   }
+  int gas = -1;
+  const char* gname = mj_getPluginConfig(m, instance, "gas");
+  if (gname && gname[0]) {
+    gas = hpam_check_gas(m, gname, n_p, n_e);
+    if (gas < 0) return -1;
+  }
   int have_muscle = 0, count = 0;
   for (int i = 0; i < m->nu; i++) {
     if (m->actuator_plugin[i] != instance) continue;
@@ -103,7 +155,13 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
     int dyn = m->actuator_dyntype[i];
     if (m->actuator_trntype[i] == mjTRN_TENDON) {
       have_muscle = 1;
-      if (!((dyn == mjDYN_NONE && m->actuator_actnum[i] == 0) ||
+      if (gas >= 0) {
+        if (!(dyn == mjDYN_USER && m->actuator_actnum[i] == 1)) {
+          mju_warning("hpam.muscle: with the gas model, muscle actuator %d needs dyntype user "
+                      "with actdim 1", i);
+          return -1;
+        }
+      } else if (!((dyn == mjDYN_NONE && m->actuator_actnum[i] == 0) ||
             ((dyn == mjDYN_FILTEREXACT || dyn == mjDYN_FILTER) && m->actuator_actnum[i] == 1))) {
         mju_warning("hpam.muscle: muscle actuator %d needs dyntype none, or filter/filterexact "
                     "with actdim 1", i);
@@ -130,6 +188,7 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
   }
   out->numeric = id;
   out->pad_gain = pad_gain;
+  out->gas = gas;
   return 0;
 }
 
@@ -243,6 +302,82 @@ static void hpam_compute(const mjModel* m, mjData* d, int instance, int capabili
   }
 }
 
+/* the command of muscle actuator i (clamped to its ctrlrange, as MuJoCo clamps controls) */
+static double hpam_command(const mjModel* m, const mjData* d, int i) {
+  double u = d->ctrl[m->actuator_ctrladr[i]];
+  if (m->actuator_ctrllimited[i]) {
+    const mjtNum* r = m->actuator_ctrlrange + 2 * i;
+    u = u < r[0] ? r[0] : (u > r[1] ? r[1] : u);
+  }
+  return u;
+}
+
+/* dp/dt (kPa/s) of the gas model: ChamberModel.pressure_rate_kpa_s, operation for operation */
+static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, double Ldot) {
+  const int n_e = (int)g[3];
+  const double a0 = g[4], a1 = g[5], x_hi = g[6], inv_dp = g[7], y_hi = g[8];
+  const double n = g[9], rt = g[10], k_flow = g[11], b = g[12], inv_1mb = g[13];
+  const double g_lin = g[14], p_atm = g[15], p_supply = g[16], v_tube = g[17];
+  const double dvdp_scale = g[18], r_lin = g[19];
+  const mjtNum* cells = g + HPAM_GAS_HEADER;
+  double xr = L * a1 + a0;
+  int moving = (xr >= 0.0) && (xr <= x_hi);
+  double x = xr > 0.0 ? xr : 0.0; /* NaN -> 0: never index outside the table */
+  if (!(x >= 0.0)) x = 0.0;
+  if (x > x_hi) x = x_hi;
+  double y = p * inv_dp;
+  y = y > 0.0 ? y : 0.0;
+  if (y > y_hi) y = y_hi;
+  int ix = (int)x, iy = (int)y;
+  double fx = x - (double)ix, fy = y - (double)iy;
+  const mjtNum* c = cells + 4 * (iy * (n_e + 1) + ix);
+  double v = c[0] + fx * c[1];
+  v = v + fy * c[2];
+  v = v + (fx * fy) * c[3];
+  double dvdx = c[1] + fy * c[3];
+  double dvdy = c[2] + fx * c[3];
+  double dvdt = moving ? dvdx * (a1 * Ldot) : 0.0;
+  double P = (p + p_atm) * 1e3;
+  double S, k;
+  if (g[1] == 0.0) { /* regulator: the setpoint */
+    S = (u + p_atm) * 1e3;
+    k = k_flow;
+  } else {           /* valve: supply or atmosphere */
+    S = u > 0.0 ? p_supply : p_atm * 1e3;
+    k = fabs(u) * k_flow;
+  }
+  int fill = S >= P;
+  double up = fill ? S : P, dn = fill ? P : S;
+  double r = dn / up;
+  double s = (r - b) * inv_1mb;
+  double phi;
+  if (r <= b) {
+    phi = 1.0;
+  } else if (r < r_lin) {
+    double w = 1.0 - s * s;
+    phi = sqrt(w > 0.0 ? w : 0.0);
+  } else {
+    phi = (1.0 - r) * g_lin;
+  }
+  double q = (k * up) * phi;
+  if (!fill) q = -q;
+  double num = n * (rt * q - P * dvdt);
+  double den = (v + v_tube) + n * P * (dvdy * dvdp_scale);
+  return (num / den) * 1e-3;
+}
+
+static void hpam_act_dot(const mjModel* m, mjData* d, int instance) {
+  const hpam_instance* s = (const hpam_instance*)d->plugin_data[instance];
+  if (!s || s->gas < 0) return;
+  const mjtNum* g = m->numeric_data + m->numeric_adr[s->gas];
+  for (int i = 0; i < m->nu; i++) {
+    if (m->actuator_plugin[i] != instance || m->actuator_trntype[i] != mjTRN_TENDON) continue;
+    int adr = m->actuator_actadr[i], oadr = m->actuator_outadr[i];
+    d->act_dot[adr] = hpam_gas_rate(g, d->act[adr], hpam_command(m, d, i),
+                                    d->actuator_length[oadr], d->actuator_velocity[oadr]);
+  }
+}
+
 mjPLUGIN_LIB_INIT(hpam_muscle) {
   mjpPlugin plugin;
   mjp_defaultPlugin(&plugin);
@@ -256,5 +391,6 @@ mjPLUGIN_LIB_INIT(hpam_muscle) {
   plugin.copy = hpam_copy;
   plugin.reset = hpam_reset;
   plugin.compute = hpam_compute;
+  plugin.actuator_act_dot = hpam_act_dot;
   mjp_registerPlugin(&plugin);
 }

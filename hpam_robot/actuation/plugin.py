@@ -97,13 +97,16 @@ def use_plugin(
     pad_field: str = "pad_target_m",
     instance: str = "hpam_muscles",
     field_name: str = "hpam_curves",
+    gas=None,
 ) -> mujoco.MjSpec:
     """Make the named actuators of ``spec`` (in place) plugin actuators of one instance.
 
     ``muscles``: the tendon actuators; ``pads[muscle]``: that muscle's joint actuators (pad
     servos of stiffness ``pad_gain_n_per_m``, towards curve ``pad_field``). The actuators of one
     muscle must follow each other in the spec, muscle first (MuJoCo keeps the spec's order).
-    Returns ``spec``."""
+    ``gas``: a :class:`~hpam_robot.actuation.chamber.ChamberModel` on ``curves``: the muscles'
+    pressures then follow the gas model (``dyntype="user"``, the plugin's act_dot) instead of
+    the first-order valve (``valve_tau_s`` unused). Returns ``spec``."""
     load()
     tau = float(valve_tau_s)
     if not (math.isfinite(tau) and 0.0 <= tau <= 10.0):
@@ -116,6 +119,13 @@ def use_plugin(
     if not any(p.plugin_name == PLUGIN_NAME for p in spec.plugins):
         spec.activate_plugin(PLUGIN_NAME)
     config = {"curves": field_name}
+    if gas is not None:
+        from .chamber import gas_field
+
+        if gas.curves is not curves:
+            raise ValueError("gas must be a ChamberModel built on the same curves")
+        spec.add_numeric(name=field_name + "_gas", data=gas_field(gas).tolist())
+        config["gas"] = field_name + "_gas"
     if pads:
         config["pad_gain"] = repr(float(pad_gain_n_per_m))
     plug = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
@@ -129,7 +139,13 @@ def use_plugin(
         act.ctrllimited = True
         act.ctrlrange = [0.0, float(curves.p_kpa_max)]
         act.actearly = True
-        if tau > 0.0:
+        if gas is not None:
+            act.dyntype = mujoco.mjtDyn.mjDYN_USER
+            act.dynprm = [0.0] * len(act.dynprm)
+            act.actdim = 1
+            if gas.gas.command == "valve":
+                act.ctrlrange = [-1.0, 1.0]
+        elif tau > 0.0:
             act.dyntype = mujoco.mjtDyn.mjDYN_FILTEREXACT
             act.dynprm = [tau] + [0.0] * (len(act.dynprm) - 1)
             act.actdim = 1

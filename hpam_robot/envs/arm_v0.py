@@ -133,6 +133,7 @@ class ArmEnv(MuscleEnv):
     | control_period_s       | None (0.02)   | seconds per env step, a multiple of timestep_s, in (0, 10] |
     | frame_skip             | None          | physics steps per env step, in [1, 1e5] (instead of control_period_s) |
     | valve_tau_s            | 0.05          | valve time constant (s), in [0, 10] |
+    | stability              | "raise"       | the stability guard: "raise", "warn" or "off" (hpam_robot.actuation.stability) |
     | table_resolution       | None          | dict of ``get_table`` keys; None: the shipped default |
     | curve_resolution       | None          | :class:`CurveResolution` of the per-step lookup |
     | target_sampling        | "reachable"   | "reachable" or "fixed" |
@@ -180,6 +181,7 @@ class ArmEnv(MuscleEnv):
         control_period_s: float | None = None,
         frame_skip: int | None = None,
         valve_tau_s: float = 0.05,
+        stability: str = "raise",
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
         target_sampling: str = "reachable",
@@ -203,6 +205,7 @@ class ArmEnv(MuscleEnv):
         super().__init__(
             design=design, config=arm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
+            stability=stability,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
             pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)

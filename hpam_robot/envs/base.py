@@ -64,6 +64,7 @@ class MuscleEnv(gym.Env):
         render_mode: str | None,
         width: int,
         height: int,
+        stability: str = "raise",
     ) -> None:
         ccls = self.robot_class.config_class
         if config is not None and not isinstance(config, ccls):
@@ -80,6 +81,10 @@ class MuscleEnv(gym.Env):
                                                 self.config.timestep_s)
         self.dt = self.frame_skip * self.config.timestep_s
         self.valve_tau_s = _common.check_number("valve_tau_s", valve_tau_s, 0.0, 10.0)
+        if stability not in ("raise", "warn", "off"):
+            raise ValueError(f"stability must be one of ('raise', 'warn', 'off'), got "
+                             f"{stability!r}")
+        self.stability = stability
         self.pressure_cost_weight = _common.check_number(
             "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
         if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
@@ -104,7 +109,8 @@ class MuscleEnv(gym.Env):
                                            tkey, lambda: cls.make_curves(table, config, cres))
         else:  # a force lookup of the caller's: used as it is, curves made for this env
             curves = cls.make_curves(self.design, config, cres)
-        self.robot = cls(config, curves=curves, valve_tau_s=self.valve_tau_s)
+        self.robot = cls(config, curves=curves, valve_tau_s=self.valve_tau_s,
+                         stability=self.stability)
         self.model, self.data, self.bank = self.robot.model, self.robot.data, self.robot.bank
         self.p_kpa_max = float(curves.p_kpa_max)
         self._command = np.zeros(self.robot.n_muscles)

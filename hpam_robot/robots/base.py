@@ -47,8 +47,11 @@ from .. import units
 from .._validate import check_gravity, check_range, replace_checked
 from ..actuation import ACTUATIONS
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from ..actuation.chamber import ChamberModel
 from ..actuation.engine import EngineBank
 from ..actuation.plugin import use_plugin
+from ..actuation.pneumatics import GasConfig
+from ..actuation.stability import Element, assess, enforce
 
 
 def muscle_geometry_mm(muscle) -> tuple[float, float]:
@@ -161,17 +164,24 @@ class MuscleRobot:
         Valve time constant (s), see :class:`MuscleBank`.
     actuation : "engine" (default) or "numpy"
         Where the muscles run (see the module docstring).
+    gas : hpam_robot.actuation.pneumatics.GasConfig, optional
+        The gas model (ISO 6358 valve into the muscle's volume) instead of the first-order valve.
+    stability : "raise", "warn" or "off"
+        What the stability guard (:mod:`hpam_robot.actuation.stability`) does when the timestep
+        exceeds the bound of the robot's stiffest element (:meth:`stability_elements`).
 
     Attributes: ``config``, ``actuation``, ``spec``, ``model``, ``data``, ``bank`` (the
     actuators: an EngineBank or a MuscleBank, one interface),
-    ``muscle_names`` (tendon = actuator name of each muscle, in bank order).
+    ``muscle_names`` (tendon = actuator name of each muscle, in bank order), ``stability``
+    (the guard's :class:`~hpam_robot.actuation.stability.Assessment`, None without elements).
     """
 
     config_class: ClassVar[type[RobotConfig]] = RobotConfig
 
     def __init__(self, config: RobotConfig | None = None, table: ForceLookup | None = None, *,
                  curves: MuscleCurves | None = None, valve_tau_s: float = 0.05,
-                 actuation: str = "engine") -> None:
+                 actuation: str = "engine", gas: GasConfig | None = None,
+                 stability: str = "raise") -> None:
         if actuation not in ACTUATIONS:
             raise ValueError(f"actuation must be one of {ACTUATIONS}, got {actuation!r}")
         config = self.config_class() if config is None else config
@@ -186,13 +196,18 @@ class MuscleRobot:
                              f"h_max = {config.h_max_m} m")
         self.config = config
         self.actuation = actuation
-        self.spec = (self.engine_spec(config, curves, valve_tau_s) if actuation == "engine"
-                     else self.build_spec(config))
+        self.gas = gas
+        self.chamber = None if gas is None else ChamberModel(gas, curves)
+        self.spec = (self.engine_spec(config, curves, valve_tau_s, chamber=self.chamber)
+                     if actuation == "engine" else self.build_spec(config))
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.muscle_names: tuple[str, ...] = tuple(self._muscle_names())
         self._bind()
         self.bank = self.make_bank(curves, valve_tau_s)
+        elements = self.stability_elements()
+        self.stability = None if not elements else \
+            enforce(assess(config.timestep_s, elements), stability)
         self.bank.reset(0.0)
 
     # ---- what a robot supplies -----------------------------------------------------------------
@@ -203,13 +218,15 @@ class MuscleRobot:
 
     @classmethod
     def engine_spec(cls, config: RobotConfig, curves: MuscleCurves,
-                    valve_tau_s: float = 0.05) -> mujoco.MjSpec:
+                    valve_tau_s: float = 0.05, chamber: ChamberModel | None = None
+                    ) -> mujoco.MjSpec:
         """:meth:`build_spec` with the muscles (and pads) made ``hpam.muscle`` plugin actuators
         (:func:`hpam_robot.actuation.plugin.use_plugin`): controls = commanded pressures (kPa),
         activations = chamber pressures (kPa); the curves travel inside the spec."""
         pads, gain = cls.engine_pads(config)
         return use_plugin(cls.build_spec(config), curves, cls.muscle_names_of(config),
-                          valve_tau_s=valve_tau_s, pads=pads, pad_gain_n_per_m=gain)
+                          valve_tau_s=valve_tau_s, pads=pads, pad_gain_n_per_m=gain,
+                          gas=chamber)
 
     @classmethod
     def muscle_names_of(cls, config: RobotConfig) -> Sequence[str]:
@@ -245,6 +262,19 @@ class MuscleRobot:
     def _bind(self) -> None:
         """Look up the ids the readouts use (called after compiling, before the actuators)."""
 
+    def stability_elements(self) -> Sequence[Element]:
+        """The stiff elements the stability guard checks the timestep against (none by
+        default: no guard)."""
+        return ()
+
+    def pressure_rise_kpa_s(self) -> float:
+        """Fastest pressure rise of the actuators (kPa/s): p_max / tau of the first-order valve
+        (inf for an ideal one), or the gas model's fill rate of a relaxed chamber at p = 0."""
+        if self.chamber is not None:
+            return self.chamber.rise_kpa_s()
+        tau = self.bank.valve_tau_s
+        return math.inf if tau == 0.0 else self.bank.curves.p_kpa_max / tau
+
     def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
         """Add the reset noise to ``data.qpos`` (after mj_resetData)."""
         raise NotImplementedError
@@ -260,9 +290,9 @@ class MuscleRobot:
         :class:`MuscleBank` (``actuation="numpy"``)."""
         names = self.muscle_names
         if self.actuation == "engine":
-            return EngineBank(self.model, self.data, curves, names)
+            return EngineBank(self.model, self.data, curves, names, chamber=self.chamber)
         return MuscleBank(self.model, self.data, curves, names, names, valve_tau_s=valve_tau_s,
-                          aux=self._aux_outputs())
+                          aux=self._aux_outputs(), chamber=self.chamber)
 
     # ---- sizes and time ------------------------------------------------------------------------
     @property

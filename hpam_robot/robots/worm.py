@@ -61,6 +61,7 @@ from numpy.typing import NDArray
 from .. import units
 from .._validate import check_range as _check
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleCurves
+from ..actuation.stability import Element, muscle_element, rate_element, spring_limit_s
 from ._spec import SOLIMP, new_spec, write_spec
 from .base import MuscleRobot, RobotConfig
 
@@ -409,6 +410,30 @@ class Worm(MuscleRobot):
             for j in range(npad):
                 self._pad_geom_muscle[m.geom(f"pad{k}_{j}").id] = k
         self._cf = np.zeros(6)
+
+    def stability_elements(self) -> list[Element]:
+        """The worm's stiff elements (SI): the muscle curve (|dF/dL| at eps_floor and p_max,
+        as the valve lets a relaxed muscle feel it, plus the trapped gas's spring with the gas
+        model) and the return spring on a lid of the chain (effective mass m_lid / 4: the
+        chain's fastest mode), the pad servo on a pad, and the gas model's pressure ODE."""
+        c, cv = self.config, self.bank.curves
+        m_chain = 0.25 * c.lid_mass_kg
+        k = cv.max_stiffness_n_per_m()
+        if self.chamber is not None:
+            k += self.chamber.gas_spring_n_per_m()
+        out = [
+            muscle_element(k, m_chain, self.pressure_rise_kpa_s(), cv.p_kpa_max),
+            Element("pad servo", spring_limit_s(c.pad_servo_n_per_m,
+                                                0.5 * c.muscle_mass_kg / c.n_pads),
+                    f"{c.pad_servo_n_per_m:g} N/m on a pad"),
+        ]
+        if c.spring_stiffness_n_per_m > 0:
+            out.append(Element("return spring", spring_limit_s(c.spring_stiffness_n_per_m,
+                                                               m_chain),
+                               f"{c.spring_stiffness_n_per_m:g} N/m on {m_chain:.3g} kg"))
+        if self.chamber is not None:
+            out.append(rate_element("gas (valve flow)", self.chamber.rate_bound_per_s()))
+        return out
 
     def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:
         _check("qpos_noise", qpos_noise, 0.0, 0.5 * self.config.h_max_m)

@@ -34,8 +34,10 @@ def _same(a, b):
 def test_engine_worm_is_the_numpy_bank_bit_for_bit(worm_curves, tau):
     """Random pressures, muscles and wall pads: the same trajectory as the reference bank."""
     cfg = WormConfig(n_muscles=4)
-    eng = Worm(cfg, curves=worm_curves, valve_tau_s=tau)
-    ref = Worm(cfg, curves=worm_curves, valve_tau_s=tau, actuation="numpy")
+    # stability off: the ideal valve is beyond the guard at this timestep (bit identity is the
+    # point here, not accuracy)
+    eng = Worm(cfg, curves=worm_curves, valve_tau_s=tau, stability="off")
+    ref = Worm(cfg, curves=worm_curves, valve_tau_s=tau, actuation="numpy", stability="off")
     assert eng.model.nplugin == 1 and eng.model.na == (4 if tau else 0)
     r_eng = random_pressure_run(eng, 3000, np.random.default_rng(7))
     r_ref = random_pressure_run(ref, 3000, np.random.default_rng(7))

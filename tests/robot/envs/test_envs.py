@@ -113,8 +113,9 @@ def test_worm_leaving_the_pipe_terminates_with_reason():
 def test_instability_terminates_with_reason_and_a_valid_observation(env_id, tmp_path,
                                                                      monkeypatch):
     monkeypatch.chdir(tmp_path)  # MuJoCo writes MUJOCO_LOG.TXT into the working directory
-    # a timestep far too large for the muscles' stiffness
-    env = gym.make(env_id, n_segments=2, timestep_s=0.005, control_period_s=0.02)
+    # a timestep far too large for the muscles' stiffness (the stability guard would refuse it)
+    env = gym.make(env_id, n_segments=2, timestep_s=0.005, control_period_s=0.02,
+                   stability="off")
     env.reset(seed=0)
     n = env.action_space.shape[0]
     for i in range(50):

@@ -1,0 +1,179 @@
+"""The stability guard: the explicit timestep bound of a robot's stiffest elements.
+
+MuJoCo integrates velocity-dependent forces implicitly (joint damping), never position stiffness:
+a force-length curve applied as an actuator force, a position servo and a joint spring are all
+explicit springs. For semi-implicit (symplectic) Euler, a spring k on a mass m is stable only for
+``dt < 2 / omega = 2 sqrt(m / k)``, and is accurate well below that. A first-order pressure ODE
+with rate constant lambda integrated by explicit Euler needs ``dt < 2 / lambda``. Past these
+bounds a run does not blow up at once: it pumps energy in, and the worm crawls backward without
+a warning (``benchmarks/bench_stability.py``). The guard makes that impossible: a robot lists its
+elements (:class:`Element`), :func:`assess` takes the smallest bound, and :func:`enforce`
+raises (or warns) when the timestep exceeds ``SAFETY`` times it, naming the element and the
+largest safe timestep.
+
+The muscle's stiffness and its valve
+------------------------------------
+The curve's slope |dF/dL| is largest at eps_floor and the highest pressure (k_max; it scales
+about linearly with p at fixed eps). A muscle feels k_max only if its pressure can rise while it
+is still near eps = 0: with an ideal valve it can (a pressure step on a relaxed muscle). A valve
+that raises the pressure at most at rate r_p (kPa/s; p_max / tau for a first-order lag, the
+initial fill rate for the gas model) reaches only p = r_p t_m in the time t_m = 1 / omega the
+muscle needs to move away, so the muscle feels k = k_max r_p t_m / p_max. With
+t_m = sqrt(m / k) this has the solution
+
+    k_eff = min(k_max, (k_max r_p sqrt(m) / p_max)^(2/3))                            (1)
+
+(:func:`valve_limited_stiffness`), an estimate, not a bound: ``SAFETY`` and eq. (1) are checked
+together against converged runs over a timestep x valve grid in ``benchmarks/bench_stability.py``
+(every configuration the guard accepts is within 5 % of the converged gait speed there).
+
+The mass m is the smallest effective mass the element moves, which the robot supplies (a lid in a
+chain of lids between muscles: m_lid / 4, since the chain's fastest mode has omega^2 = 4 k / m).
+
+Units: SI (s, kg, N/m, 1/s); pressures in kPa.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+SAFETY = 0.5
+"""Fraction of the explicit stability limit the guard accepts (accuracy margin): omega dt <= 1."""
+
+MODES = ("raise", "warn", "off")
+
+
+class StabilityWarning(UserWarning):
+    """A timestep beyond the guard's bound, accepted because the guard was told to warn."""
+
+
+@dataclass(frozen=True)
+class Element:
+    """One stiff element: ``limit_s`` is its explicit stability limit (2 / omega or 2 / lambda,
+    s); ``detail`` says what it is (stiffness, mass, rate) for the messages."""
+
+    name: str
+    limit_s: float
+    detail: str = ""
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.limit_s, (int, float)) and self.limit_s > 0.0):
+            raise ValueError(f"limit_s of {self.name!r} must be > 0 s, got {self.limit_s!r}")
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """The guard's verdict on a timestep: ``dt_max_s`` = SAFETY x the smallest element limit."""
+
+    timestep_s: float
+    elements: tuple[Element, ...]
+    safety: float = SAFETY
+
+    @property
+    def limiting(self) -> Element:
+        return min(self.elements, key=lambda e: e.limit_s)
+
+    @property
+    def dt_max_s(self) -> float:
+        """Largest timestep the guard accepts (s)."""
+        return self.safety * self.limiting.limit_s
+
+    @property
+    def ok(self) -> bool:
+        return self.timestep_s <= self.dt_max_s
+
+    @property
+    def unstable(self) -> bool:
+        """Beyond the stability limit itself (not only the accuracy margin)."""
+        return self.timestep_s > self.limiting.limit_s
+
+    @property
+    def message(self) -> str:
+        e = self.limiting
+        kind = "beyond the explicit stability limit" if self.unstable else "beyond the accuracy margin"
+        head = (f"timestep_s = {self.timestep_s:.3g} s is {kind} of the stiffest element, "
+                f"{e.name} ({e.detail}: stable below {e.limit_s:.3g} s)")
+        return (f"{head}; the largest safe timestep is {self.dt_max_s:.3g} s "
+                f"({self.safety:g} x that limit). Use timestep_s <= {self.dt_max_s:.3g}, a slower "
+                "valve, or stability='warn' to run anyway (results may be wrong, e.g. a worm "
+                "crawling backward)")
+
+    def table(self) -> str:
+        """The elements and their limits, one per line."""
+        rows = [f"{e.name:16} limit {e.limit_s:9.3g} s  {e.detail}" for e in self.elements]
+        return "\n".join(rows)
+
+
+def spring_limit_s(stiffness_n_per_m: float, mass_kg: float) -> float:
+    """2 sqrt(m / k): the symplectic Euler limit of a spring k (N/m) on a mass m (kg)."""
+    if not (stiffness_n_per_m >= 0.0 and mass_kg > 0.0):
+        raise ValueError(f"need stiffness >= 0 N/m and mass > 0 kg, got {stiffness_n_per_m!r}, "
+                         f"{mass_kg!r}")
+    return math.inf if stiffness_n_per_m == 0.0 else 2.0 * math.sqrt(mass_kg / stiffness_n_per_m)
+
+
+def valve_limited_stiffness(k_max_n_per_m: float, mass_kg: float, rise_kpa_s: float,
+                            p_max_kpa: float) -> float:
+    """Eq. (1) of the module docstring: the muscle stiffness (N/m) a valve that raises the
+    pressure at most at ``rise_kpa_s`` (inf: an ideal valve) lets a relaxed muscle feel."""
+    if math.isinf(rise_kpa_s):
+        return k_max_n_per_m
+    k = (k_max_n_per_m * rise_kpa_s * math.sqrt(mass_kg) / p_max_kpa) ** (2.0 / 3.0)
+    return min(k_max_n_per_m, k)
+
+
+def muscle_element(k_max_n_per_m: float, mass_kg: float, rise_kpa_s: float, p_max_kpa: float,
+                   name: str = "muscle curve") -> Element:
+    """The muscle curve as an :class:`Element` (stiffness from :func:`valve_limited_stiffness`)."""
+    k = valve_limited_stiffness(k_max_n_per_m, mass_kg, rise_kpa_s, p_max_kpa)
+    valve = "ideal valve" if math.isinf(rise_kpa_s) else f"pressure rise <= {rise_kpa_s:.3g} kPa/s"
+    return Element(name, spring_limit_s(k, mass_kg),
+                   f"|dF/dL| felt {k:.3g} N/m of {k_max_n_per_m:.3g} ({valve}) on {mass_kg:.3g} kg")
+
+
+def rate_element(name: str, rate_per_s: float, detail: str = "") -> Element:
+    """A first-order ODE of rate constant lambda (1/s) under explicit Euler: limit 2 / lambda."""
+    if not rate_per_s >= 0.0:
+        raise ValueError(f"rate_per_s must be >= 0 1/s, got {rate_per_s!r}")
+    return Element(name, math.inf if rate_per_s == 0 else 2.0 / rate_per_s,
+                   detail or f"rate {rate_per_s:.3g} 1/s")
+
+
+def assess(timestep_s: float, elements: Sequence[Element], safety: float = SAFETY) -> Assessment:
+    """The guard's verdict for ``timestep_s`` over ``elements`` (at least one)."""
+    if not elements:
+        raise ValueError("elements must not be empty")
+    if not 0.0 < safety <= 1.0:
+        raise ValueError(f"safety must be in (0, 1], got {safety!r}")
+    return Assessment(float(timestep_s), tuple(elements), float(safety))
+
+
+def enforce(assessment: Assessment, mode: str = "raise") -> Assessment:
+    """Raise ValueError (``mode="raise"``), warn (:class:`StabilityWarning`, ``"warn"``) or do
+    nothing (``"off"``) when the timestep is beyond the guard's bound; returns the assessment."""
+    if mode not in MODES:
+        raise ValueError(f"stability must be one of {MODES}, got {mode!r}")
+    if mode == "off" or assessment.ok:
+        return assessment
+    if mode == "raise":
+        raise ValueError(assessment.message)
+    warnings.warn(assessment.message, StabilityWarning, stacklevel=3)
+    return assessment
+
+
+__all__ = [
+    "MODES",
+    "SAFETY",
+    "Assessment",
+    "Element",
+    "StabilityWarning",
+    "assess",
+    "enforce",
+    "muscle_element",
+    "rate_element",
+    "spring_limit_s",
+    "valve_limited_stiffness",
+]
