@@ -40,6 +40,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 
+from hpam_core import MuscleDesign
 from hpam_core.atomic import check_file_target
 from hpam_core.geometry import fiber_strips, surface_mesh, surface_vertices
 from hpam_core.recording import TIMELINE
@@ -160,6 +161,9 @@ class SimRecorder:
 
         if not (isinstance(fps, (int, float)) and math.isfinite(fps) and fps > 0):
             raise ValueError(f"fps must be > 0 frames per simulated second, got {fps!r}")
+        if not isinstance(design, MuscleDesign):  # e.g. a robot whose muscle is a force lookup
+            raise ValueError(f"design: the recording draws the muscles' shapes from a "
+                             f"MuscleDesign, got {type(design).__name__}")
         if not (isinstance(flush_every_s, (int, float)) and math.isfinite(flush_every_s)
                 and flush_every_s > 0):
             raise ValueError(f"flush_every_s must be > 0 simulated seconds, got {flush_every_s!r}")

@@ -100,3 +100,14 @@ def test_the_envs_read_the_model_only_through_their_robot():
     offenders = [f"{p.name}:{i}" for p in ENVS.glob("*.py")
                  for i, line in enumerate(p.read_text().splitlines(), 1) if lookup.search(line)]
     assert offenders == []
+
+
+def test_recording_an_env_whose_muscle_has_no_design_says_why(tmp_path):
+    """The recording draws the muscle shapes of a MuscleDesign: a lookup's env gets a clear
+    ValueError at reset, and no file."""
+    from hpam_robot.recording import RecordRerun
+
+    env = RecordRerun(WormEnv(design=ToyLookup(), n_segments=2), tmp_path / "toy.rrd")
+    with pytest.raises(ValueError, match="MuscleDesign"):
+        env.reset(seed=0)
+    assert not (tmp_path / "toy.rrd").exists()
