@@ -7,10 +7,9 @@
 Sections
   n           time per solve vs N = 10 ... 500, Table 1 alpha = 60 at 50 kPa, maximum contraction
               and eps = 0.1: the default (banded KKT, nested start for N >= 62), the dense
-              linear algebra with the same start, and the solver before issue 13 (dense, generic
-              start: ``options={"linalg": "dense"}`` with ``x0=initial_shape(...)``, the same
-              arithmetic as then), with iterations, ms per iteration and the fitted exponent
-              of time ~ N^k over N >= 61.
+              linear algebra with the same start, and the path before issue 13 (dense, generic
+              start: ``options={"linalg": "dense"}`` with ``x0=initial_shape(...)``), with
+              iterations, ms per iteration and the fitted exponent of time ~ N^k over N >= 61.
   iterations  Newton iterations vs N for the three Table 1 designs (both modes): they do not grow.
   table1      Table 1 alpha = 60, N = 30, maximum contraction: newton vs the SLSQP baseline
               (the paper's recipe) in the same run.
@@ -66,8 +65,8 @@ def section_n(full: bool) -> None:
         mode = "max contraction" if eps is None else f"eps = {eps}"
         print(f"\n== time per solve vs N: Table 1 alpha = 60, {P_KPA:g} kPa, {mode}")
         print(f"{'N':>4} | {'banded ms':>9} {'cpu ms':>7} {'it':>3} {'ms/it':>6} | "
-              f"{'dense ms':>9} {'it':>3} | {'before ms':>9} {'it':>3} {'ms/it':>7} | "
-              f"{'before/banded':>13} {'|d eps|':>8}")
+              f"{'dense ms':>9} {'it':>3} | {'generic ms':>10} {'it':>3} {'ms/it':>7} | "
+              f"{'generic/banded':>14} {'|d eps|':>8}")
         rows = []
         for N in NS:
             d = preset("table1-a60").with_(n_joints=N)
@@ -77,32 +76,38 @@ def section_n(full: bool) -> None:
             td, _, rd = timed(lambda d=d, e=eps: solve(d, P_KPA, eps=e,
                                                        options={"linalg": "dense"}),
                               max(1, rep // 3))
-            if N >= 500 and eps is not None and not full:
+            if N >= 500 and not full:
                 to, ro = math.nan, None
             else:
                 to, _, ro = timed(lambda d=d, e=eps: _old_solve(d, e), 1 if N >= 121 else 3)
             assert rb.success and rd.success, (rb.message, rd.message)
             deps = abs(rb.eps - ro.eps) if ro is not None else abs(rb.eps - rd.eps)
-            rows.append((N, tb, to))
+            rows.append((N, tb, to, cb))
             old_it = f"{ro.nit:>3}" if ro is not None else "  -"
             old_per = f"{1e3 * to / ro.nit:>7.2f}" if ro is not None else f"{'-':>7}"
             print(f"{N:>4} | {1e3 * tb:>9.2f} {1e3 * cb:>7.2f} {rb.nit:>3} {1e3 * tb / rb.nit:>6.2f}"
-                  f" | {1e3 * td:>9.2f} {rd.nit:>3} | {1e3 * to:>9.1f} {old_it} {old_per} | "
-                  f"{to / tb:>12.1f}x {deps:>8.1e}")
-        tail = [(n, tb, to) for n, tb, to in rows if n >= 61]
+                  f" | {1e3 * td:>9.2f} {rd.nit:>3} | {1e3 * to:>10.1f} {old_it} {old_per} | "
+                  f"{to / tb:>13.1f}x {deps:>8.1e}")
+        tail = [r for r in rows if r[0] >= 61]
         kb = exponent([r[0] for r in tail], [r[1] for r in tail])
-        old = [(n, to) for n, _, to in tail if math.isfinite(to)]
+        kc = exponent([r[0] for r in tail], [r[3] for r in tail])
+        old = [(r[0], r[2]) for r in tail if math.isfinite(r[2])]
         ko = exponent([r[0] for r in old], [r[1] for r in old]) if len(old) >= 2 else math.nan
         kall = exponent([r[0] for r in rows], [r[1] for r in rows])
-        print(f"fitted exponent, time ~ N^k over N = 61..500: banded k = {kb:.2f} (target <= 1.2;"
-              f" over N = 10..500: {kall:.2f}); before k = {ko:.2f} (over the N it ran)")
-        if eps is not None and not full:
-            print("(before at N = 500 skipped: --full runs it; issue 13 measured 88 s)")
-        n241 = next(tb for n, tb, _ in rows if n == 241)
+        print(f"fitted exponent, time ~ N^k over N = 61..500: banded k = {kb:.2f} wall, {kc:.2f} "
+              f"CPU (target <= 1.2; wall over N = 10..500: {kall:.2f}); generic start + dense "
+              f"k = {ko:.2f} (over the N it ran)")
+        if not full:
+            print("(generic start at N = 500 skipped: --full runs it; issue 13 measured 8 s (max) "
+                  "and 88 s (eps = 0.1) before; on this code it hit the 200-iteration limit at "
+                  "max contraction, 515 s)")
+        n241 = next(r for r in rows if r[0] == 241)
         if eps is None:
-            print(f"N = 241 maximum contraction: {1e3 * n241:.1f} ms (target <= 30 ms)")
-    print("('banded': the default; 'dense': dense KKT algebra, same start; 'before': the solver"
-          " before issue 13. it = Newton iterations at N, the N = 31 start's not counted.)")
+            print(f"N = 241 maximum contraction: {1e3 * n241[1]:.1f} ms wall, {1e3 * n241[3]:.1f} "
+                  "ms CPU (target <= 30 ms)")
+    print("('banded': the default; 'dense': dense KKT algebra, same start; 'generic': dense KKT"
+          " algebra from the generic start, i.e. the solver's path before issue 13. it = Newton"
+          " iterations at N, the N = 31 start's not counted.)")
 
 
 def section_iterations() -> None:

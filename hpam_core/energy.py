@@ -184,12 +184,14 @@ def _rubber_link(ra, za, rb, zb, k: _Constants, stretch: str, order):
     if stretch != "paper":
         # w2 * Hess(l2): (I - e e^T) / (m L0) on the (dr, dz) difference
         c = a * w2 / (ms * k.L0)
-        hrr, hrz, hzz = c * (1 - er * er), -c * er * ez, c * (1 - ez * ez)
-        for (i, j, v) in ((0, 0, hrr), (0, 1, hrz), (1, 0, hrz), (1, 1, hzz)):
-            H[..., i, j] += v
-            H[..., i + 2, j + 2] += v
-            H[..., i, j + 2] -= v
-            H[..., i + 2, j] -= v
+        A = np.empty(c.shape + (2, 2))
+        A[..., 0, 0] = c * (1 - er * er)
+        A[..., 0, 1] = A[..., 1, 0] = -c * er * ez
+        A[..., 1, 1] = c * (1 - ez * ez)
+        H[..., :2, :2] += A
+        H[..., 2:, 2:] += A
+        H[..., :2, 2:] -= A
+        H[..., 2:, :2] -= A
     return e, g, H
 
 

@@ -172,21 +172,23 @@ class KKTPattern:
         wj = pos[q]
         ji = pos[n + self.jrows]
         jj = pos[self.jcols]
-        bw = int(max(np.max(np.abs(wi - wj)), np.max(np.abs(ji - jj)) if ji.size else 0))
-        self.kl = self.ku = bw
-        ld = 2 * bw + bw + 1
+        bw_j = int(np.max(np.abs(ji - jj))) if ji.size else 0
+        bw = max(int(np.max(np.abs(wi - wj))), bw_j)
         M = self.M
-
-        def flat(i, j):  # gbtrf storage: A[i, j] at ab[kl + ku + i - j, j]
-            return (2 * bw + i - j) * M + j
-
-        self.ld = ld
         upper = d > 0
-        self.kkt_w = np.concatenate([flat(wi, wj), flat(wj[upper], wi[upper])])
+
+        def flat(i, j, b):  # gbtrf storage with kl = ku = b: A[i, j] at ab[2b + i - j, j]
+            return (2 * b + i - j) * M + j
+
+        # the Newton system [[H, J^T], [J, 0]] (bandwidth of W and J), and the projection
+        # system [[I, J^T], [J, 0]] (bandwidth of J alone: cheaper to factor)
+        self.newton_bw = bw
+        self.kkt_w = np.concatenate([flat(wi, wj, bw), flat(wj[upper], wi[upper], bw)])
         self.kkt_w_src = np.concatenate([self.w_dst, self.w_dst[upper]])
-        self.kkt_j = np.concatenate([flat(ji, jj), flat(jj, ji)])
-        self.kkt_eye = flat(pos[:n], pos[:n])
-        self.rhs_pos = pos
+        self.kkt_j = np.concatenate([flat(ji, jj, bw), flat(jj, ji, bw)])
+        self.proj_bw = bw_j
+        self.proj_j = np.concatenate([flat(ji, jj, bw_j), flat(jj, ji, bw_j)])
+        self.proj_eye = flat(pos[:n], pos[:n], bw_j)
 
     # ---- assembly ------------------------------------------------------------------------
     def free_band(self, Hfull: np.ndarray) -> np.ndarray:
@@ -201,32 +203,32 @@ class KKTPattern:
         return np.bincount(self.jtj_dst, v, minlength=(self.kd + 1) * self.n).reshape(
             self.kd + 1, self.n)
 
-    def _kkt(self, jvals: np.ndarray, Hband: np.ndarray | None):
-        """gbtrf factors of [[H, J^T], [J, 0]] (H = I if Hband is None), or None if singular."""
-        ab = np.zeros(self.ld * self.M)
-        if Hband is None:
-            ab[self.kkt_eye] = 1.0
-        else:
-            ab[self.kkt_w] = Hband.ravel()[self.kkt_w_src]
-        ab[self.kkt_j] = np.concatenate([jvals, jvals])
-        lu, piv, info = dgbtrf(ab.reshape(self.ld, self.M), self.kl, self.ku, overwrite_ab=1)
-        return None if info != 0 else (lu, piv)
+    def _factor(self, ab: np.ndarray, bw: int):
+        lu, piv, info = dgbtrf(ab.reshape(3 * bw + 1, self.M), bw, bw, overwrite_ab=1)
+        return None if info != 0 else (lu, piv, bw)
 
     def factor_projection(self, jvals: np.ndarray):
-        """Factors of [[I, J^T], [J, 0]] (multipliers, second-order corrections), or None."""
-        return self._kkt(jvals, None)
+        """Factors of [[I, J^T], [J, 0]] (multipliers, second-order corrections), or None if
+        J J^T is singular."""
+        ab = np.zeros((3 * self.proj_bw + 1) * self.M)
+        ab[self.proj_eye] = 1.0
+        ab[self.proj_j] = np.concatenate([jvals, jvals])
+        return self._factor(ab, self.proj_bw)
 
     def factor_newton(self, jvals: np.ndarray, Hband: np.ndarray):
-        """Factors of [[H, J^T], [J, 0]] with H in the free band, or None."""
-        return self._kkt(jvals, Hband)
+        """Factors of [[H, J^T], [J, 0]] with H in the free band (kd + 1, n), or None."""
+        ab = np.zeros((3 * self.newton_bw + 1) * self.M)
+        ab[self.kkt_w] = Hband.ravel()[self.kkt_w_src]
+        ab[self.kkt_j] = np.concatenate([jvals, jvals])
+        return self._factor(ab, self.newton_bw)
 
     def solve(self, factors, top: np.ndarray, bottom: np.ndarray):
         """(x (n,), y (m,)) with K [x; y] = [top; bottom] for the factored KKT matrix K."""
-        lu, piv = factors
+        lu, piv, bw = factors
         b = np.empty(self.M)
         b[self.pos[: self.n]] = top
         b[self.pos[self.n :]] = bottom
-        x, info = dgbtrs(lu, self.kl, self.ku, b, piv, overwrite_b=1)
+        x, info = dgbtrs(lu, bw, bw, b, piv, overwrite_b=1)
         if info != 0:
             raise np.linalg.LinAlgError(f"gbtrs failed with info={info}")
         return x[self.pos[: self.n]], x[self.pos[self.n :]]

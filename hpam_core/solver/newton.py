@@ -32,6 +32,7 @@ from .options import (
     ARMIJO,
     BOUND_MULTIPLIER_TOL,
     CURVATURE_FLOOR,
+    EAGER_HESSIAN_STAT,
     FULL_STEP_CRES,
     FULL_STEP_STAT,
     LIGHT_CHECK_STAT,
@@ -135,25 +136,34 @@ def _escape_saddle(prob: ChainProblem, x: np.ndarray, f: float, Z, V) -> np.ndar
     return None if best is None else best[1]
 
 
-def _merit(prob: ChainProblem, x: np.ndarray, mu: float) -> tuple[float, np.ndarray | None]:
-    """l1 merit g + mu |c|_1 at x and the constraints c there (None where g is not finite)."""
-    g = prob.value(x)
+def _merit(prob: ChainProblem, x: np.ndarray, mu: float, ahead: list | None = None):
+    """l1 merit g + mu |c|_1 at x and the constraints c there (None where g is not finite).
+    With ``ahead`` (a list), the objective is evaluated with its Hessian, kept there as
+    [x, f, grad, Hessian] for the next iteration."""
+    if ahead is None:
+        g = prob.value(x)
+    else:
+        prob.nfev += 1
+        f, Gp, Hp = objective(prob.joints(x), prob.d, prob.p_mpa, 2, banded=ahead[0])
+        ahead[:] = [x, f, Gp, Hp]
+        g = -float(f)
     if not np.isfinite(g):
         return g, None
     c = prob.cons_values(prob.joints(x))
     return g + mu * np.sum(np.abs(c)), c
 
 
-def _line_search(prob, la, x, d, f, Gx, fo: FirstOrder, mu: float):
+def _line_search(prob, la, x, d, f, Gx, fo: FirstOrder, mu: float, ahead: list | None):
     """Backtracking on the l1 merit with a second-order correction at the first trial.
-    Returns (accepted point, step length) or None."""
+    Returns (accepted point, step length) or None. ``ahead``: evaluate the first trial point
+    with its Hessian (see EAGER_HESSIAN_STAT)."""
     csum = np.sum(np.abs(fo.c))
     phi0 = -f + mu * csum
     dphi = min(Gx @ d - mu * csum, 0.0)
     alpha = 1.0
     for ls in range(LINE_SEARCH_STEPS):
         xt = x + alpha * d
-        phi, ct = _merit(prob, xt, mu)
+        phi, ct = _merit(prob, xt, mu, ahead if ls == 0 else None)
         if ct is not None:
             if phi <= phi0 + ARMIJO * alpha * dphi:
                 return xt, alpha
@@ -185,11 +195,16 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
     light_ok = opts.light_check and not opts.eig
     trust = 1.0  # scale of the flipped-curvature step's caps
     prev: _CertifiedStep | None = None  # the previous iterate, when its certified step was whole
+    ahead: list = [la.banded]  # [x, f, grad, Hessian] evaluated by the last line search
     for nit in range(1, opts.maxiter + 1):
         P = prob.joints(x)
         light = light_ok and prev is not None and prev.stat <= LIGHT_CHECK_STAT
-        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2, banded=la.banded)
-        prob.nfev += 1
+        if ahead[0] is x:
+            _, f, Gp, Hp = ahead
+        else:
+            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2, banded=la.banded)
+            prob.nfev += 1
+        ahead[:] = [la.banded]
         if not np.isfinite(f):
             status = Status.NON_FINITE
             break
@@ -203,7 +218,8 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 point = KKTPoint(P, G, fo.lam, fo.stat, fo.cres, f, prev.W, fo.J, True)
                 status = Status.CONVERGED
                 break
-            f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2, banded=la.banded)  # a full iteration
+            if Hp is None:  # not yet: a full iteration
+                f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 2, banded=la.banded)
         # a whole certified Newton step that did not halve the stationarity, from a point
         # already at round-off level: the floor of the arithmetic (the result is judged within
         # ROUNDOFF_ACCEPT of the tolerances)
@@ -262,7 +278,8 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
             # the next iteration's check verifies it (and falls back to full iterations)
             found = (x + d, 1.0)
         else:
-            found = _line_search(prob, la, x, d, f, Gx, fo, mu)
+            eager = step is not None and fo.stat <= EAGER_HESSIAN_STAT
+            found = _line_search(prob, la, x, d, f, Gx, fo, mu, ahead if eager else None)
         if found is None:
             # at round-off level no merit decrease is measurable: accept if already tiny
             if fo.stat < ROUNDOFF_ACCEPT * tol and fo.cres < ROUNDOFF_ACCEPT * ctol:

@@ -57,6 +57,11 @@ TRUST_MIN = 1e-3
 TRUST_GROWTH = 2.0
 CURVATURE_FLOOR = 1e-8  # |eigenvalue| floor (relative) when curvature is flipped: no huge steps
 
+# From this stationarity on, the first trial point of a certified step's line search is evaluated
+# with its Hessian, for the next iteration: such steps are almost always accepted whole (Table 1
+# designs: every one), and a rejected one costs one Hessian more.
+EAGER_HESSIAN_STAT = 1e-2
+
 # ---- Newton: line search on the l1 merit function --------------------------------------------
 ARMIJO = 1e-4  # sufficient decrease, a fraction of the predicted decrease
 LINE_SEARCH_STEPS = 40  # halvings before the line search fails (2^-40: round-off)
