@@ -1,0 +1,22 @@
+"""A wheel of the package ships the built plugin library (inside the package) and the models."""
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.slow
+def test_wheel_holds_the_plugin_and_the_models(tmp_path):
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(tmp_path),
+                    str(ROOT)], check=True, timeout=900)
+    (whl,) = tmp_path.glob("hpam-*.whl")
+    names = zipfile.ZipFile(whl).namelist()
+    assert any(n.startswith("hpam_robot/actuation/_hpam_muscle") and n.endswith(".so")
+               for n in names)
+    for model in ("worm", "arm"):
+        assert any(n.endswith(f"data/share/hpam/models/{model}.xml") for n in names)
