@@ -7,9 +7,10 @@ it). Prints plain-text tables. Throughput depends on the machine's load: the sha
 for comparison within one run, not absolute.
 
 Columns of the throughput table: env steps/s (one env step = one control period =
-``frame_skip`` physics steps), the same in physics steps/s, and the ratio to bare ``mj_step`` of
-the env's own model (no muscle bank: the muscles' table lookup, the valves and the env's
-observation/reward/termination work are the overhead).
+``frame_skip`` physics steps), the same in physics steps/s, and the ratio to ``mj_step`` of the
+env's own model with the controls held (the muscles run inside it, in the engine plugin; the
+env's observation/reward/termination work is the overhead). The in-engine muscles against bare
+physics without them: bench_engine.py; native vector envs: bench_batch.py.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ CASES = {
 
 
 def bare_physics(env_id: str, kwargs: dict, n_steps: int) -> float:
-    """mj_step/s of the env's model with the muscle controls held (no bank, no env)."""
+    """mj_step/s of the env's model (in-engine muscles) with the controls held, no env."""
     env = gym.make(env_id, **kwargs)
     u = env.unwrapped
     env.reset(seed=0)
@@ -53,7 +54,8 @@ def bare_physics(env_id: str, kwargs: dict, n_steps: int) -> float:
 
 
 def bank_physics(env_id: str, kwargs: dict, n_steps: int) -> float:
-    """Physics steps/s through the muscle bank (table lookup + valves), no env."""
+    """Physics steps/s through the robot's bank (``bank.step``: mj_step with the in-engine
+    muscles), no env."""
     env = gym.make(env_id, **kwargs)
     u = env.unwrapped
     env.reset(seed=0)
