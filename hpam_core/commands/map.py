@@ -49,7 +49,8 @@ def add_parser(sub) -> None:
     b.add_argument("--workers", type=int, default=None, help="worker processes (default: CPUs)")
     b.add_argument("--scheduler", default=None,
                    help="address of a running Dask scheduler, e.g. tcp://host:8786")
-    b.add_argument("--batch", type=int, default=1, help="designs per task")
+    b.add_argument("--batch", type=int, default=None,
+                   help="designs per task (default: automatic, 1-8 keeping 16 tasks per worker)")
     b.add_argument("--cache", default=None,
                    help="per-design cache directory (default: the hpam cache dir /maps)")
     b.add_argument("--no-cache", action="store_true", help="no cache (no resume)")

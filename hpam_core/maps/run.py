@@ -20,6 +20,14 @@ from .evaluate import MapSpec, evaluate_batch
 from .store import DesignCache, DesignMap, provenance, rows_to_columns
 
 IN_FLIGHT_PER_WORKER = 2  # batches queued per worker: keeps workers busy, bounds the loss on a kill
+MAX_AUTO_BATCH = 8  # designs per task when chosen automatically (a task costs ~0.05-0.5 s/design)
+TASKS_PER_WORKER = 16  # automatic batches leave at least this many tasks per worker (balance)
+
+
+def auto_batch(n_todo: int, workers: int) -> int:
+    """Designs per task: as many as keep TASKS_PER_WORKER tasks per worker, 1..MAX_AUTO_BATCH
+    (fewer round trips to a scheduler; at most 2 x workers x 8 designs lost on a kill)."""
+    return max(1, min(MAX_AUTO_BATCH, n_todo // (TASKS_PER_WORKER * max(1, workers))))
 
 
 def default_cache_dir() -> Path:
@@ -38,7 +46,7 @@ def build_map(
     workers: int | None = None,
     scheduler: str | None = None,
     cache_dir=None,
-    batch: int = 1,
+    batch: int | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> DesignMap:
     """Evaluate ``designs`` (see :mod:`hpam_core.maps.evaluate`) and return the map.
@@ -47,7 +55,8 @@ def build_map(
     design is not cached: ``engine`` ``"auto"`` (Dask LocalCluster when Dask is installed, else a
     process pool), ``"dask"``, ``"process"`` or ``"serial"``, with ``workers`` processes, or a
     running Dask cluster at ``scheduler`` (see :func:`hpam_core.executors.open_executor`).
-    ``cache_dir``: where per-design results are kept (default :func:`default_cache_dir`;
+    ``batch``: designs per task (None: :func:`auto_batch`). ``cache_dir``: where per-design
+    results are kept (default :func:`default_cache_dir`;
     ``False`` for no cache). ``progress(done, total)`` is called as designs complete (cached
     ones count as done at the start).
     """
@@ -60,9 +69,8 @@ def build_map(
     for i, d in enumerate(designs):
         if not isinstance(d, MuscleDesign):
             raise ValueError(f"designs[{i}] must be a MuscleDesign, got {type(d).__name__}")
-    if isinstance(batch, bool) or int(batch) != batch or int(batch) < 1:
-        raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    batch = int(batch)
+    if batch is not None and (isinstance(batch, bool) or int(batch) != batch or int(batch) < 1):
+        raise ValueError(f"batch must be an integer >= 1 (or None: automatic), got {batch!r}")
     t0 = time.perf_counter()
     cache = None if cache_dir is False else DesignCache(
         default_cache_dir() if cache_dir is None else cache_dir, spec)
@@ -87,6 +95,7 @@ def build_map(
                     open_executor(engine, workers=workers, scheduler=scheduler))
             engine_used = getattr(executor, "engine", type(executor).__name__)
             n_workers = int(getattr(executor, "workers", getattr(executor, "_max_workers", 1)))
+            batch = auto_batch(len(todo), n_workers) if batch is None else int(batch)
             _run(executor, todo, spec, batch, IN_FLIGHT_PER_WORKER * max(1, n_workers), cache,
                  records, progress, total)
     ordered = [records[h] for h in hashes if h in records]
