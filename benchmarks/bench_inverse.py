@@ -67,7 +67,7 @@ def main() -> int:
             t1 = []
             for n in TABLE1:
                 mg = margins(pb, preset(n))
-                t1.append(f"{'meets' if mg.score >= 0 else 'misses'} {100 * mg.worst:+.1f}"
+                t1.append(f"{100 * mg.worst:+.1f}" + (" met" if mg.score >= 0 else "")
                           + ("" if mg.margins[-1] >= 0 else f" r{mg.values[-1]:.0f}"))
             t0 = time.perf_counter()
             s = design_search(pb, coarse=args.coarse, executor=ex, cache_dir=False)
@@ -88,11 +88,11 @@ def main() -> int:
             nm = nelder_mead(pb, start, max_solves=args.max_solves)
             ng = solves_to_reach(g.history, target, TOL)
             nn = solves_to_reach(nm.history, target, TOL)
-            cmp_rows.append([name, 100 * target, ng, g.sensitivities, 100 * nm.best,
-                             nn if nn is not None else f"> {nm.solves}",
+            cmp_rows.append([name, 100 * target, ng, g.solves, g.sensitivities, 100 * nm.best,
+                             nn if nn is not None else "never", nm.solves,
                              (nn / ng) if nn is not None and ng else float("nan")])
-    print("\nworst target margin in % (>= 0: met); Table 1 muscles by direct solve "
-          "(rNN: r_max NN mm, outside the radius limit)")
+    print("\nworst target margin in %; Table 1 muscles by direct solve ('met': every target "
+          "met within the limits; rNN: r_max NN mm, over the radius limit)")
     print(format_table(["spec", "a60 %", "a90 %", "a120 %", "search", "winner %", "coarse n",
                         "coarse solves", "total solves", "seconds"], rows))
     print("winners (values in the order of the targets, then r_max in mm):")
@@ -100,8 +100,10 @@ def main() -> int:
     print()
     print(f"refinement from the same coarse start: solves to reach SLSQP's final worst margin "
           f"within {TOL:g}")
-    print(format_table(["spec", "SLSQP final %", "SLSQP solves", "sensitivities",
-                        "N-M best %", "N-M solves", "N-M / SLSQP"], cmp_rows))
+    print(format_table(["spec", "SLSQP final %", "SLSQP reach", "SLSQP solves", "sensitivities",
+                        "N-M best %", "N-M reach", "N-M solves", "reach ratio"], cmp_rows))
+    print("reach: solves until within the tolerance of SLSQP's final; solves: all it spent "
+          "(Nelder-Mead stops on xatol 1e-6 / fatol 1e-7 or the budget)")
     print(f"load average: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     return 0
 
