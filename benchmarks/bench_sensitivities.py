@@ -21,7 +21,8 @@ Sections
               see the section's note), so the reference is the same Richardson differences of
               a Newton-KKT re-solve with the result's active set held (exact gradient and
               Hessian, solved to round-off): a check of the bound terms of the tangent system.
-  cost        time of sensitivities() against one solve and against the differences, vs N.
+  cost        time of sensitivities() (banded, and the dense reference) against one solve and
+              against the differences, vs N up to 500, with the fitted exponent.
 """
 
 from __future__ import annotations
@@ -226,21 +227,31 @@ def held():
 
 
 def cost():
-    print("\n== cost: sensitivities() vs one solve (default options) and vs the differences")
-    print(f"   {'design':14s} {'N':>4s} {'height':6s} {'solve ms':>9s} {'sens ms':>8s} "
-          f"{'sens/solve':>10s} {'diff ms':>8s} {'diff/sens':>9s}")
-    base = preset("table1-a60")
-    for N in (30, 61, 121, 241):
+    print("\n== cost: sensitivities() (banded and dense tangent systems) vs one solve (default "
+          "options), and the differences, vs N; medians of 3, same process")
+    print(f"   {'N':>4s} {'height':6s} {'solve ms':>9s} {'banded ms':>9s} {'dense ms':>9s} "
+          f"{'banded/solve':>12s} {'dense/banded':>12s} {'diff ms':>8s}")
+    base = preset("table1-a60").with_(fiber_bending=False)
+    Ns = (31, 61, 121, 241, 500)
+    times = {None: [], EPS_FIXED: []}
+    for N in Ns:
         d = base.with_(n_joints=N)
         for eps in (None, EPS_FIXED):
             t_solve, res = timed(lambda d=d, eps=eps: solve(d, P_KPA, eps=eps), 3)
-            t_sens, _ = timed(lambda d=d, res=res: sensitivities(res, d), 3)
+            t_b, _ = timed(lambda res=res: tangents(res, linalg="banded"), 3)
+            t_d, _ = timed(lambda res=res: tangents(res, linalg="dense"), 3 if N <= 241 else 1)
+            times[eps].append(t_b)
             t_diff = float("nan")
-            if N <= 61:
+            if N == Ns[0]:
                 t_diff, _ = timed(lambda d=d, res=res: difference_sensitivities(res, d), 1)
-            print(f"   {'table1-a60':14s} {N:4d} {'free' if eps is None else 'fixed':6s} "
-                  f"{1e3 * t_solve:9.2f} {1e3 * t_sens:8.2f} {t_sens / t_solve:10.2f} "
-                  f"{1e3 * t_diff:8.1f} {t_diff / t_sens:9.0f}")
+            print(f"   {N:4d} {'free' if eps is None else 'fixed':6s} {1e3 * t_solve:9.2f} "
+                  f"{1e3 * t_b:9.2f} {1e3 * t_d:9.2f} {t_b / t_solve:12.2f} {t_d / t_b:12.1f} "
+                  f"{1e3 * t_diff:8.1f}")
+    for eps, ts in times.items():
+        k = np.polyfit(np.log(Ns[1:]), np.log(ts[1:]), 1)[0]
+        print(f"   banded time ~ N^{k:.2f} ({'free' if eps is None else 'fixed'} height, "
+              f"N = {Ns[1]}..{Ns[-1]})")
+    print("   (table1-a60 without fiber bending: the bending kink drifts with N, see the notes)")
 
 
 def main():

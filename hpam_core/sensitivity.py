@@ -16,7 +16,9 @@ d_theta the partial at fixed joints: exact, from :func:`hpam_core.energy.gradien
 the Ogden moduli, t and E I enter linearly; r, h_max, alpha move the end joints, the link length
 L of the constraints, the rubber's reference radii and slant lengths and the bending clamp angle)
 and, for the constraints, dc_k/dL = -(|d_k|^2 + L^2) / (2 L^2) and the turn of the azimuth
-bound direction with alpha. Nothing is differenced.
+bound direction with alpha. Nothing is differenced. The system is the solver's banded KKT
+matrix (:mod:`hpam_core.solver.banded`, one banded LU for all eight right-hand sides, O(N));
+``linalg="dense"`` solves it densely (the reference).
 
 Outputs:
 - free height (maximum contraction): d eps / d theta with eps = 1 - z_N / h_max;
@@ -44,6 +46,7 @@ from ._blas import single_thread_blas
 from .design import MuscleDesign
 from .energy import constants_tangent, gradient_tangent, objective
 from .solver import SolveResult, solve
+from .solver.banded import BandedLinalg
 from .solver.kkt import first_order
 from .solver.problem import ChainProblem
 
@@ -123,21 +126,132 @@ def _lagrangian_hessian(design: MuscleDesign, H: np.ndarray, lam: np.ndarray) ->
     return H
 
 
+class _DenseKKT:
+    """The KKT pieces as dense matrices (the reference; O(N^2) memory, O(N^3) factorisation)."""
+
+    def __init__(self, prob: ChainProblem, P: np.ndarray, p_mpa: float):
+        _, gf, Hf = objective(P, prob.d, p_mpa, 2)
+        self.G = -gf.ravel()
+        fo = first_order(prob, P, self.G)
+        if fo is None:
+            raise ValueError("sensitivities: the constraint Jacobian is singular at this result")
+        self.lam = fo.lam
+        self.M = _lagrangian_hessian(prob.d, -Hf, self.lam)
+        cols = prob.cols
+        n, m = cols.size, fo.J.shape[0]
+        K = np.zeros((n + m, n + m))
+        K[:n, :n] = self.M[np.ix_(cols, cols)]
+        K[:n, n:] = fo.J.T
+        K[n:, :n] = fo.J
+        lu = sla.lu_factor(K, check_finite=True)
+        _check_pivots(np.diag(lu[0]))
+        self._lu, self._n = lu, n
+
+    def hess_dot(self, X: np.ndarray) -> np.ndarray:
+        """M X for rows X (k, 3N): M the Lagrangian Hessian over all coordinates."""
+        return X @ self.M  # M is symmetric
+
+    def solve(self, top: np.ndarray, bottom: np.ndarray):
+        sol = sla.lu_solve(self._lu, np.concatenate([top, bottom], axis=1).T).T
+        return sol[:, : self._n], sol[:, self._n :]
+
+
+class _BandedKKT:
+    """The KKT pieces in the solver's banded form (:mod:`hpam_core.solver.banded`): the
+    Lagrangian Hessian as its lower band, the KKT matrix interleaved and factored by banded LU.
+    O(N) memory and work."""
+
+    def __init__(self, prob: ChainProblem, P: np.ndarray, p_mpa: float):
+        _, gf, Hb = objective(P, prob.d, p_mpa, 2, banded=True)
+        self.G = -gf.ravel()
+        fo = BandedLinalg().first_order(prob, P, self.G)
+        if fo is None:
+            raise ValueError("sensitivities: the constraint Jacobian is singular at this result")
+        self.lam = fo.lam
+        self.band = prob.lagrangian_band(-Hb, self.lam)  # (HESS_KD + 1, 3N), lower
+        self._pat = pat = prob.pattern()
+        fac = pat.factor_newton(fo.J.vals, pat.free_band(self.band))
+        if fac is None:
+            raise ValueError("sensitivities: the KKT matrix is singular at this result")
+        _check_pivots(fac[0][pat.kl + pat.ku])  # U's diagonal in gbtrf storage
+        self._fac = fac
+
+    def hess_dot(self, X: np.ndarray) -> np.ndarray:
+        ab = self.band
+        Y = X * ab[0]
+        n3 = ab.shape[1]
+        for d in range(1, ab.shape[0]):
+            Y[:, d:] += ab[d, : n3 - d] * X[:, : n3 - d]
+            Y[:, : n3 - d] += ab[d, : n3 - d] * X[:, d:]
+        return Y
+
+    def solve(self, top: np.ndarray, bottom: np.ndarray):
+        out = [self._pat.solve(self._fac, t, b) for t, b in zip(top, bottom)]
+        return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+
+def _check_pivots(u_diag: np.ndarray) -> None:
+    """Refuse a numerically singular KKT matrix (no regular tangent system)."""
+    u = np.abs(u_diag)
+    if not np.all(np.isfinite(u)) or np.min(u) <= 1e-13 * np.max(u):
+        raise ValueError("sensitivities: the KKT matrix is singular at this result")
+
+
+def _jacobian_products(design: MuscleDesign, P: np.ndarray, active):
+    """Products with the constraint Jacobian over all coordinates, O(N): J_y X^T for rows X
+    (k, 3N) -> (k, m), and J_y^T Y for rows Y (k, m) -> (k, 3N)."""
+    N = design.n_joints
+    DL = np.diff(P, axis=0) / design.link_mm
+    dirs = _bound_dirs(design)
+    links = np.array([a[0] for a in active], dtype=int)
+    bdirs = dirs[[a[1] for a in active]] if active else np.zeros((0, 2))
+
+    def jdot(X):
+        dX = np.diff(X.reshape(-1, N, 3), axis=1)
+        out = [np.einsum("kij,ij->ki", dX, DL)]
+        if active:
+            out.append(np.einsum("kij,ij->ki", dX[:, links, :2], bdirs))
+        return np.concatenate(out, axis=1)
+
+    def jtdot(Y):
+        k = Y.shape[0]
+        out = np.zeros((k, N, 3))
+        g = Y[:, : N - 1, None] * DL
+        out[:, :-1] -= g
+        out[:, 1:] += g
+        if active:
+            gb = Y[:, N - 1 :, None] * bdirs
+            np.add.at(out, (slice(None), links, slice(0, 2)), -gb)
+            np.add.at(out, (slice(None), links + 1, slice(0, 2)), gb)
+        return out.reshape(k, 3 * N)
+
+    return jdot, jtdot
+
+
+LINALGS = ("banded", "dense")
+
+
 def tangents(
-    result: SolveResult, design: MuscleDesign | None = None, *, hold: str = "eps"
+    result: SolveResult,
+    design: MuscleDesign | None = None,
+    *,
+    hold: str = "eps",
+    linalg: str = "banded",
 ) -> Tangents:
     """First-order response of the equilibrium ``result`` of ``design`` (default
-    ``result.design``) to every parameter.
+    ``result.design``) to every parameter. ``linalg``: "banded" (default, O(N)) or "dense".
 
     See the module docstring for the system solved and :func:`sensitivities` for the
     conventions. Raises ValueError if the result is not a converged maximum or the KKT matrix is
     singular there, or if the result does not belong to the design.
     """
+    if linalg not in LINALGS:
+        raise ValueError(f"linalg must be one of {LINALGS}, got {linalg!r}")
     with single_thread_blas():
-        return _tangents(result, design, hold)
+        return _tangents(result, design, hold, linalg)
 
 
-def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Tangents:
+def _tangents(result, design: MuscleDesign | None, hold: str, linalg: str) -> Tangents:
     own = getattr(result, "design", None)
     if design is None:
         if own is None:
@@ -177,16 +291,11 @@ def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Ta
     # bounds, least-squares multipliers (grad g + J^T lam = 0)
     prob = ChainProblem(design, result.p_kpa, None if free_h else float(P[-1, 2]))
     prob.active[:] = active
-    _, gf, Hf = objective(P, design, p_mpa, 2)
-    G = -gf.ravel()
-    fo = first_order(prob, P, G)
-    if fo is None:
-        raise ValueError("sensitivities: the constraint Jacobian is singular at this result")
-    cols, J, lam = prob.cols, fo.J, fo.lam
-    Jy = prob.cons(P)[1]
-    m = J.shape[0]
-    M = _lagrangian_hessian(design, -Hf, lam)
-    W = M[np.ix_(cols, cols)]
+    kkt = (_BandedKKT if linalg == "banded" else _DenseKKT)(prob, P, p_mpa)
+    lam = kkt.lam
+    cols = prob.cols
+    m = lam.size
+    jdot, jtdot = _jacobian_products(design, P, active)
 
     names = tuple(PARAMETERS)
     n3 = 3 * N
@@ -197,7 +306,7 @@ def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Ta
     db = np.zeros((len(names), n3))
     dgrad = np.zeros((len(names), n3))  # d_theta grad_y l at fixed joints
     dc = np.zeros((len(names), m))
-    link_force = Jy[: N - 1].T @ lam[: N - 1]  # sum_k lam_k grad c_k
+    link_force = jtdot(np.concatenate([lam[: N - 1], np.zeros(m - N + 1)])[None])[0]
     for i, name in enumerate(names):
         if name == "p_kpa":
             dgrad[i] = -gradient_tangent(P, design, p_mpa, dp_mpa=1e-3).ravel()
@@ -222,20 +331,9 @@ def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Ta
         elif name == "h_max_mm" and not free_h and hold == "eps":
             db[i, zN] = P[-1, 2] / design.h_max_mm  # h = h_max (1 - eps)
 
-    rhs_top = (db @ M.T + dgrad)[:, cols]
-    rhs_bot = db @ Jy.T + dc
-    K = np.zeros((len(cols) + m, len(cols) + m))
-    K[: len(cols), : len(cols)] = W
-    K[: len(cols), len(cols) :] = J.T
-    K[len(cols) :, : len(cols)] = J
-    try:
-        lu = sla.lu_factor(K, check_finite=True)
-    except (ValueError, sla.LinAlgError) as e:
-        raise ValueError(f"sensitivities: KKT matrix cannot be factored ({e})") from None
-    if np.min(np.abs(np.diag(lu[0]))) <= 1e-13 * np.max(np.abs(np.diag(lu[0]))):
-        raise ValueError("sensitivities: the KKT matrix is singular at this result")
-    sol = -sla.lu_solve(lu, np.concatenate([rhs_top, rhs_bot], axis=1).T).T
-    dx, dlam = sol[:, : len(cols)], sol[:, len(cols) :]
+    rhs_top = (kkt.hess_dot(db) + dgrad)[:, cols]
+    rhs_bot = jdot(db) + dc
+    dx, dlam = kkt.solve(-rhs_top, -rhs_bot)
     dy = db.copy()
     dy[:, cols] += dx
     if free_h:
@@ -243,7 +341,7 @@ def _tangents(result: SolveResult, design: MuscleDesign | None, hold: str) -> Ta
         out[names.index("h_max_mm")] += P[-1, 2] / design.h_max_mm**2
         out_name = "eps"
     else:
-        out = (dy @ M.T + dlam @ Jy + dgrad)[:, zN]
+        out = (kkt.hess_dot(dy) + jtdot(dlam) + dgrad)[:, zN]
         out_name = "force_n"
     return Tangents(
         names=names,

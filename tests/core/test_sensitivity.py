@@ -247,3 +247,21 @@ def test_held_azimuth_bound_terms_match_differences_of_the_held_kkt_solution():
     fd = difference_sensitivities(res, names=names, expected=exact, answer=answer)
     for name in names:
         assert exact[name] == pytest.approx(fd[name], rel=REL_TOL), name
+
+
+@pytest.mark.parametrize("d,eps", [
+    (preset("table1-a60"), None),
+    (preset("table1-a120"), 0.1),
+    (MuscleDesign(alpha_deg=0.0), 0.1),  # planar
+    (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),  # may hold bounds
+    (paper_design(3.0, 90.0, n_joints=91), None),  # a long chain
+], ids=["a60-free", "a120-fixed", "a0-fixed", "a179-free", "N91-free"])
+def test_banded_and_dense_tangent_systems_agree(d, eps):
+    res = solve(d, 50.0, eps=eps)
+    b = tangents(res, linalg="banded")
+    a = tangents(res, linalg="dense")
+    np.testing.assert_allclose(b.output, a.output, rtol=1e-9, atol=1e-12 * abs(
+        res.eps if eps is None else res.force_n))
+    np.testing.assert_allclose(b.joints, a.joints, rtol=0, atol=1e-9 * np.max(np.abs(a.joints)))
+    with pytest.raises(ValueError, match="linalg"):
+        tangents(res, linalg="lu")
