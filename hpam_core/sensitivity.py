@@ -45,7 +45,7 @@ import scipy.linalg as sla
 from ._blas import single_thread_blas
 from .design import MuscleDesign
 from .energy import constants_tangent, gradient_tangent, objective
-from .solver import SolveResult, solve
+from .solver import SolveResult, Status, solve
 from .solver.banded import BandedLinalg
 from .solver.kkt import first_order
 from .solver.problem import ChainProblem
@@ -173,7 +173,8 @@ class _BandedKKT:
         fac = pat.factor_newton(fo.J.vals, pat.free_band(self.band))
         if fac is None:
             raise ValueError("sensitivities: the KKT matrix is singular at this result")
-        _check_pivots(fac[0][pat.kl + pat.ku])  # U's diagonal in gbtrf storage
+        lu = fac[0]  # gbtrf storage with kl = ku = b: (3b + 1, n + m), U's diagonal in row 2b
+        _check_pivots(lu[2 * ((lu.shape[0] - 1) // 3)])
         self._fac = fac
 
     def hess_dot(self, X: np.ndarray) -> np.ndarray:
@@ -274,6 +275,15 @@ def _tangents(result, design: MuscleDesign | None, hold: str, linalg: str) -> Ta
     N = design.n_joints
     if P.shape != (N, 3):
         raise ValueError(f"result.joints has shape {P.shape}, the design has N = {N} joints")
+    if result.status == Status.NO_CONTRACTION:
+        # eps_max is below the solver's resolution and reported as 0, the relaxed shape: the
+        # reported answer stays 0 under small changes (the relaxed state is singular: no KKT)
+        k = len(PARAMETERS)
+        return Tangents(
+            names=tuple(PARAMETERS), joints=np.zeros((k, N, 3)),
+            multipliers=np.zeros((k, len(result.multipliers))), output=np.zeros(k),
+            output_name="eps", active=(),
+        )
     L = design.link_mm
     a = design.alpha_rad
     r = design.r_mm
@@ -368,7 +378,9 @@ def sensitivities(
     when h_max moves: ``"eps"`` (default; the height h = h_max (1 - eps) moves with h_max) or
     ``"h_mm"``. One-sided where a field sits on its bound (t_mm = 0, alpha_deg = 0: the
     derivative for a move into the valid range); the fiber fields are 0 when fiber_bending is
-    off. By the implicit function theorem on the KKT system, see :mod:`hpam_core.sensitivity`.
+    off. A ``NO_CONTRACTION`` result (eps_max below the solver's resolution, reported as 0)
+    gets 0 for every key: the reported eps stays 0 under small changes. By the implicit function
+    theorem on the KKT system, see :mod:`hpam_core.sensitivity`.
 
     The derivatives are exact at the point ``result`` holds: their error follows its residual
     (about 1e-8 relative at the solver's default tolerance 1e-9, 1e-14 with

@@ -265,3 +265,11 @@ def test_banded_and_dense_tangent_systems_agree(d, eps):
     np.testing.assert_allclose(b.joints, a.joints, rtol=0, atol=1e-9 * np.max(np.abs(a.joints)))
     with pytest.raises(ValueError, match="linalg"):
         tangents(res, linalg="lu")
+
+
+def test_no_contraction_has_zero_sensitivities():
+    from hpam_core import Status, max_contraction
+
+    res = max_contraction(preset("table1-a60"), 1e-4)
+    assert res.status == Status.NO_CONTRACTION and res.eps == 0.0
+    assert set(sensitivities(res).values()) == {0.0}
