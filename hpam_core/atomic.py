@@ -5,14 +5,70 @@ Both helpers write to a temporary file in the target's directory (same file syst
 final ``os.replace`` is atomic), and remove it if anything fails. :func:`check_file_target` and
 :func:`check_dir_target` say up front (a ``ValueError`` naming the path) whether a write can
 succeed, so a command fails before its long work, not after it.
+
+A write killed outright (``kill -9``, a power cut) cannot remove its temporary. Temporaries carry
+their writer's pid in their name (``.<name>.hpam<pid>.<random>.part``); the first write into a
+directory in a process removes those whose writer is gone, or that are older than
+``STALE_AGE_S`` (:func:`clean_stale_temporaries`), so they do not pile up.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
+import re
 import tempfile
+import time
 from pathlib import Path
+
+STALE_AGE_S = 24 * 3600.0  # a temporary this old is stale even if its pid is alive (pid reuse)
+_TEMP_NAME = re.compile(r"^\..+\.hpam(\d+)\.[^.]+\.(part|tmp)$")
+
+
+def _temp_prefix(name: str) -> str:
+    return f".{name}.hpam{os.getpid()}."
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def clean_stale_temporaries(directory: str | os.PathLike) -> list[Path]:
+    """Remove this package's temporaries in ``directory`` whose writing process no longer
+    exists (or older than ``STALE_AGE_S``). Returns the removed paths; never raises for a
+    missing or unreadable directory."""
+    removed = []
+    try:
+        entries = list(os.scandir(directory))
+    except OSError:
+        return removed
+    now = time.time()
+    for e in entries:
+        m = _TEMP_NAME.match(e.name)
+        if m is None:
+            continue
+        try:
+            stale = not _alive(int(m.group(1))) or now - e.stat().st_mtime > STALE_AGE_S
+            if stale and int(m.group(1)) != os.getpid():
+                os.unlink(e.path)
+                removed.append(Path(e.path))
+        except OSError:
+            continue  # removed by another process meanwhile, or not ours to remove
+    return removed
+
+
+@functools.lru_cache(maxsize=256)
+def _clean_once(directory: str) -> None:
+    """Once per directory and process: big directories (a map's cache) are not rescanned at
+    every write."""
+    clean_stale_temporaries(directory)
 
 
 def _first_existing(path: Path) -> Path:
@@ -27,7 +83,8 @@ def _check_writable_dir(base: Path, what: str, path: Path) -> None:
     if not base.is_dir():
         raise ValueError(f"{what} {str(path)!r}: {str(base)!r} is not a directory")
     try:
-        fd, probe = tempfile.mkstemp(prefix=".hpam-probe.", dir=base)
+        fd, probe = tempfile.mkstemp(prefix=_temp_prefix("hpam-probe"), suffix=".tmp",
+                                     dir=base)
     except OSError as exc:
         raise ValueError(f"{what} {str(path)!r}: cannot write in {str(base)!r} "
                          f"({exc.strerror or exc})") from None
@@ -66,7 +123,8 @@ def atomic_target(path: str | os.PathLike, suffix: str = ".part"):
     """Yield a temporary path next to ``path``; on success it is renamed to ``path``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
+    _clean_once(str(path.parent.resolve()))
+    fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(path.name), suffix=suffix, dir=path.parent)
     os.close(fd)
     try:
         yield Path(tmp)

@@ -28,7 +28,18 @@ def _check_finite(name: str, value: float) -> float:
         raise ValueError(f"{name} must be a real number, got {value!r}") from None
     if not math.isfinite(value):
         raise ValueError(f"{name} must be finite, got {value}")
-    return value
+    return value + 0.0  # -0.0 -> 0.0: one value, one hash
+
+
+def _check_int(name: str, value, lo: int) -> int:
+    """An integer >= lo (an integral float such as 30.0 is accepted), else ValueError naming it
+    (None, strings, booleans, inf and NaN included)."""
+    ok = (not isinstance(value, (bool, np.bool_))
+          and isinstance(value, (int, float, np.integer, np.floating))
+          and math.isfinite(value) and int(value) == value)
+    if not ok or int(value) < lo:
+        raise ValueError(f"{name} must be an integer >= {lo}, got {value!r}")
+    return int(value)
 
 
 def _check_positive(name: str, value: float) -> float:
@@ -130,21 +141,15 @@ class MuscleDesign:
                 f"mm (the rubber is a thin shell on the fiber surface), got {t}"
             )
         set_(self, "t_mm", t)
-        if isinstance(self.n_joints, bool) or int(self.n_joints) != self.n_joints:
-            raise ValueError(f"n_joints must be an integer >= 3, got {self.n_joints!r}")
-        if self.n_joints < 3:
-            raise ValueError(f"n_joints must be an integer >= 3, got {self.n_joints}")
-        set_(self, "n_joints", int(self.n_joints))
-        if isinstance(self.n_fibers, bool) or int(self.n_fibers) != self.n_fibers:
-            raise ValueError(f"n_fibers must be an integer >= 0, got {self.n_fibers!r}")
-        if self.n_fibers < 0:
-            raise ValueError(f"n_fibers must be an integer >= 0, got {self.n_fibers}")
-        set_(self, "n_fibers", int(self.n_fibers))
+        set_(self, "n_joints", _check_int("n_joints", self.n_joints, 3))
+        set_(self, "n_fibers", _check_int("n_fibers", self.n_fibers, 0))
         for name in ("fiber_diameter_mm", "fiber_modulus_mpa"):
             v = _check_finite(name, getattr(self, name))
             if v < 0.0:
                 raise ValueError(f"{name} must be >= 0, got {v}")
             set_(self, name, v)
+        if not isinstance(self.fiber_bending, (bool, np.bool_)):  # bool("False") is True
+            raise ValueError(f"fiber_bending must be True or False, got {self.fiber_bending!r}")
         set_(self, "fiber_bending", bool(self.fiber_bending))
         if self.stretch not in STRETCH_MEASURES:
             raise ValueError(f"stretch must be one of {STRETCH_MEASURES}, got {self.stretch!r}")

@@ -31,8 +31,8 @@ def auto_batch(n_todo: int, workers: int) -> int:
 
 
 def default_cache_dir() -> Path:
-    """``<hpam cache dir>/maps`` (``$HPAM_CACHE_DIR`` or ``~/.cache/hpam``)."""
-    from ..table import cache_dir
+    """``<hpam cache dir>/maps`` (:func:`hpam_core.cachedir.cache_dir`)."""
+    from ..cachedir import cache_dir
 
     return cache_dir() / "maps"
 

@@ -43,17 +43,26 @@ def _check_p(p_kpa) -> float:
     return p
 
 
+def _real(name: str, value) -> float:
+    """One real number (a Python or numpy scalar), else ValueError naming the argument: a list,
+    an array or a string is not silently taken apart (one solve is one height)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.number)):
+        raise ValueError(f"{name} must be one real number, got {value!r} "
+                         f"(sweeps take many: hpam_core.sweep)")
+    return float(value)
+
+
 def target_height(design: MuscleDesign, h_mm, eps) -> float | None:
     """The fixed height (mm) asked for by ``h_mm`` or ``eps``, or None (free height)."""
     if h_mm is not None and eps is not None:
         raise ValueError("give h_mm or eps, not both")
     if eps is not None:
-        e = float(eps)
+        e = _real("eps", eps)
         if not math.isfinite(e) or not 0.0 < e < 1.0:
             raise ValueError(f"eps must be in (0, 1) (0 is the singular relaxed state), got {eps}")
         return design.h_max_mm * (1.0 - e)
     if h_mm is not None:
-        h = float(h_mm)
+        h = _real("h_mm", h_mm)
         if not math.isfinite(h) or not 0.0 < h < design.h_max_mm:
             raise ValueError(
                 f"h_mm must be in (0, h_max_mm = {design.h_max_mm}) mm "

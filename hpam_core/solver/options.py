@@ -8,8 +8,12 @@ magnitude, step lengths are in units of the link length L.
 
 from __future__ import annotations
 
+import math
+import numbers
 import warnings
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 DEFAULT_OPTIONS = {
     "tol": 1e-9,  # stationarity, relative to max |grad f|
@@ -23,6 +27,7 @@ DEFAULT_OPTIONS = {
 # in the metadata of force tables)
 EXTRA_OPTIONS = ("light_check", "linalg", "jac", "ftol")
 LINALG = ("banded", "dense")
+JAC = ("2-point", "exact")
 
 # ---- Newton: convergence and certification -------------------------------------------------
 # After a full Newton step from a point already this close (stationarity) and certified, the next
@@ -118,9 +123,34 @@ class SolverOptions:
     jac: str = "2-point"  # slsqp: "2-point" (the paper's recipe) or "exact"
     ftol: float | None = None  # slsqp: None is SLSQP_FTOL_FD or SLSQP_FTOL_EXACT
 
+    def __post_init__(self) -> None:
+        """Each option's type and range, a ValueError naming it (``options tol must be ...``)."""
+        def real(name, v, positive=True):
+            if (isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v)
+                    or (positive and v <= 0)):
+                raise ValueError(f"options {name} must be a finite number > 0, got {v!r}")
+
+        for name in ("tol", "ctol", "curv_tol"):
+            real(name, getattr(self, name))
+        if self.ftol is not None:
+            real("ftol", self.ftol)
+        if isinstance(self.maxiter, bool) or not isinstance(self.maxiter, numbers.Integral) \
+                or self.maxiter < 1:
+            raise ValueError(f"options maxiter must be an integer >= 1, got {self.maxiter!r}")
+        for name in ("eig", "light_check"):
+            if not isinstance(getattr(self, name), (bool, np.bool_)):
+                raise ValueError(f"options {name} must be True or False, "
+                                 f"got {getattr(self, name)!r}")
+        for name, valid in (("linalg", LINALG), ("jac", JAC)):
+            if getattr(self, name) not in valid:
+                raise ValueError(f"options {name} must be one of {list(valid)}, "
+                                 f"got {getattr(self, name)!r}")
+
     @classmethod
     def from_dict(cls, options: dict | None, method: str) -> SolverOptions:
         """Defaults overridden by ``options``; unknown keys warn and are ignored."""
+        if options is not None and not isinstance(options, dict):
+            raise ValueError(f"options must be a dict (or None), got {type(options).__name__}")
         known = {f.name for f in fields(cls)}
         given = {}
         for k, v in (options or {}).items():
@@ -128,9 +158,6 @@ class SolverOptions:
                 warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=3)
                 continue
             given[k] = v
-        if given.get("linalg", "banded") not in LINALG:
-            raise ValueError(f"options linalg must be one of {list(LINALG)}, "
-                             f"got {given['linalg']!r}")
         if method == "slsqp":
             given.setdefault("tol", SLSQP_TOL)
             given.setdefault("ctol", SLSQP_CTOL)

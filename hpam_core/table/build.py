@@ -3,16 +3,16 @@ p = 0 row, and the build metadata."""
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from concurrent.futures import Executor, as_completed
 
 import numpy as np
 
 from .. import __version__
 from ..design import MuscleDesign
 from ..energy import volume
+from ..pool import default_workers, process_pool, terminate
 from ..solver import DEFAULT_OPTIONS, ConvergenceError
 from ..sweep import sweep_pressures
 from .container import ForceTable
@@ -47,7 +47,8 @@ def build_table(
     ``n_eps`` contractions (fractions (i / n_eps)^2 of eps_max(p)). Pressures are split into
     ``chunks`` groups (default: 2 per worker), each one call of
     :func:`hpam_core.sweep.sweep_pressures` submitted to ``executor`` (any
-    ``concurrent.futures.Executor``; default a local ``ProcessPoolExecutor`` over the CPUs).
+    ``concurrent.futures.Executor``; default a local process pool over the CPUs whose workers
+    ignore Ctrl-C and die with this process, :mod:`hpam_core.pool`).
     ``progress(done, total)`` is called as pressures complete. ``keep_joints`` stores the fiber
     shapes (drawing needs them). Raises ConvergenceError naming the pressure that failed.
     """
@@ -59,9 +60,9 @@ def build_table(
     fr = contraction_fractions(n_eps)
     solved = p_nodes[1:]
     own = executor is None
-    if own:
-        workers = max(1, min(os.cpu_count() or 1, n_p))
-        executor = ProcessPoolExecutor(max_workers=workers)
+    if own:  # workers that ignore Ctrl-C and die with this process (hpam_core.pool)
+        workers = default_workers(n_p)
+        executor = process_pool(workers)
     else:
         workers = getattr(executor, "_max_workers", 2)
     if chunks is None:
@@ -83,9 +84,12 @@ def build_table(
             done += len(g)
             if progress is not None:
                 progress(done, n_p)
-    finally:
+    except BaseException:
         if own:
-            executor.shutdown(wait=True, cancel_futures=True)
+            terminate(executor)  # Ctrl-C or a failed pressure: stop the workers now
+        raise
+    if own:
+        executor.shutdown(wait=True)
     n_nodes = n_p + 1
     em = np.empty(n_nodes)
     G = np.empty((n_nodes, n_eps))

@@ -1,16 +1,19 @@
-"""Where force tables live: the tables shipped with the package, the on-disk cache (file names
-from the design hash and the resolution), and :func:`get_table`, which finds or builds one."""
+"""Where force tables live: the tables shipped with the package (package data in
+``hpam_core/table/shipped``, found through ``importlib.resources`` wherever the package is
+installed: a venv, ``pip install --user``, ``--prefix``, ``--target``, editable), the on-disk
+cache (:func:`hpam_core.cachedir.cache_dir`; file names from the design hash and the
+resolution), and :func:`get_table`, which finds or builds one."""
 
 from __future__ import annotations
 
 import hashlib
 import json
-import os
-import sys
 from collections.abc import Callable
 from concurrent.futures import Executor
+from importlib.resources import files
 from pathlib import Path
 
+from ..cachedir import cache_dir
 from ..design import MuscleDesign
 from .container import ForceTable
 from .interpolation import (
@@ -23,22 +26,14 @@ from .interpolation import (
 )
 from .storage import FORMAT_VERSION
 
-
-def cache_dir() -> Path:
-    """``$HPAM_CACHE_DIR`` or ``~/.cache/hpam``."""
-    env = os.environ.get("HPAM_CACHE_DIR")
-    return Path(env).expanduser() if env else Path.home() / ".cache" / "hpam"
+SHIPPED = "shipped"  # the package-data folder of hpam_core.table holding the shipped tables
 
 
 def shipped_tables_dir() -> Path | None:
-    """Where the tables of the Table 1 presets are: ``models/tables`` of a source checkout
-    (next to the package), or ``<prefix>/share/hpam/tables`` of an installed wheel."""
-    here = Path(__file__).resolve().parent
-    for cand in (here.parents[1] / "models" / "tables",
-                 Path(sys.prefix) / "share" / "hpam" / "tables"):
-        if cand.is_dir():
-            return cand
-    return None
+    """The folder of the tables shipped with the package (the Table 1 presets at the default
+    resolution), found as package data of ``hpam_core.table``; None if it is missing."""
+    root = files(__package__) / SHIPPED
+    return Path(str(root)) if root.is_dir() else None
 
 
 def _resolution(resolution: dict) -> dict:

@@ -138,6 +138,10 @@ class ForceTable:
             "eps", eps)
         p = p_kpa if type(p_kpa) is np.ndarray and p_kpa.dtype == np.float64 else (
             _as_float_array("p_kpa", p_kpa))
+        if not (e.size and p.size):
+            name, arr = ("eps", e) if not e.size else ("p_kpa", p)
+            raise ValueError(f"{name} is empty (shape {arr.shape}): a lookup needs at least one "
+                             f"point")
         if e.shape != p.shape:
             try:
                 e, p = np.broadcast_arrays(e, p)
@@ -222,7 +226,7 @@ class ForceTable:
     def eps_max(self, p_kpa) -> np.ndarray:
         """Maximum contraction eps_max(p) (dimensionless) for p_kpa in [0, p_kpa_max], same shape."""
         p = _as_float_array("p_kpa", p_kpa)
-        shape, e, k, s, T, emn, ems, u2, un = self._locate(np.zeros(p.shape), p)
+        shape, e, k, s, T, emn, ems, u2, un = self._locate(np.zeros(p.shape) if p.size else 0.0, p)
         return emn.reshape(shape) * self._nu2
 
     def eps_floor(self, p_kpa) -> np.ndarray:
@@ -307,10 +311,14 @@ class ForceTable:
             f"r_max at eps_max: {self.r_max_nodes[-1, -1]:.4g} mm",
             f"joints stored: {'yes' if self.joints is not None else 'no'}",
             f"format {m.get('format_version')}, hpam {m.get('package_version')}, built "
-            f"{m.get('created', '?')} in {m.get('build_seconds', float('nan')):.2f} s, "
+            f"{m.get('created', '?')} in {_seconds(m.get('build_seconds'))} s, "
             f"content hash {m.get('content_hash', self.content_hash)}",
         ]
         return "\n".join(lines)
+
+
+def _seconds(v) -> str:
+    return f"{v:.2f}" if isinstance(v, (int, float)) and not isinstance(v, bool) else "?"
 
 
 def design_summary(d: MuscleDesign) -> str:

@@ -65,6 +65,8 @@ def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable)
         meta = json.loads(str(arrays.pop("meta_json")))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{path}: table metadata is not valid JSON ({exc})") from None
+    if not isinstance(meta, dict):
+        raise ValueError(f"{path}: table metadata is not a JSON object")
     fv = meta.get("format_version")
     if fv != FORMAT_VERSION:
         raise ValueError(
@@ -76,17 +78,26 @@ def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable)
         raise ValueError(f"{path}: content hash mismatch (file corrupt or modified)")
     try:
         tdesign = MuscleDesign.from_dict(meta["design"])
-    except (KeyError, TypeError, ValueError) as exc:
-        raise ValueError(f"{path}: table metadata has no valid design ({exc})") from None
+    except (KeyError, TypeError, ValueError, AttributeError) as exc:
+        raise ValueError(f"{path}: table metadata has no valid design ({exc!r})") from None
     if design is not None and design.design_hash() != tdesign.design_hash():
         raise ValueError(
             f"{path}: table built for design {tdesign.design_hash()} "
             f"({design_summary(tdesign)}), not for {design.design_hash()} "
             f"({design_summary(design)})"
         )
-    res = meta["resolution"]
-    return cls(design=tdesign, p_kpa_max=float(res["p_kpa_max"]),
-               p_scale_kpa=float(res["p_scale_kpa"]), meta=meta, **arrays)
+    # a file whose hash matches may still be malformed (written by hand, or by a buggy tool):
+    # every way its content can be wrong is a ValueError, so get_table rebuilds it
+    try:
+        res = meta["resolution"]
+        p_kpa_max, p_scale_kpa = float(res["p_kpa_max"]), float(res["p_scale_kpa"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: table metadata has no valid resolution ({exc!r})") from None
+    try:
+        return cls(design=tdesign, p_kpa_max=p_kpa_max, p_scale_kpa=p_scale_kpa, meta=meta,
+                   **arrays)
+    except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
+        raise ValueError(f"{path}: table arrays do not match a force table ({exc})") from None
 
 
 # ---------------------------------------------------------------------------------------------

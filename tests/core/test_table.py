@@ -317,7 +317,7 @@ PRESETS = ("table1-a60", "table1-a90", "table1-a120")
 
 def test_shipped_tables_exist_and_load():
     root = shipped_tables_dir()
-    assert root is not None, "models/tables not found"
+    assert root is not None, "hpam_core/table/shipped not found"
     for name in PRESETS:
         d = preset(name)
         t = get_table(d, use_shipped=True)  # found without building: shipped, default resolution

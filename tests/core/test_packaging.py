@@ -1,0 +1,93 @@
+"""Packaging: the shipped tables are package data (found wherever the package is installed), and
+every cache of the package follows one rule."""
+
+import os
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from hpam_core import preset
+from hpam_core.cachedir import cache_dir
+from hpam_core.table import shipped_tables_dir, table_filename
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_one_cache_rule_for_every_cache(monkeypatch, tmp_path):
+    from hpam_core import table
+    from hpam_core.maps import default_cache_dir
+
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    monkeypatch.delenv("HPAM_CACHE_DIR", raising=False)
+    monkeypatch.delenv("XDG_CACHE_HOME", raising=False)
+    assert cache_dir() == tmp_path / "home" / ".cache" / "hpam"
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert cache_dir() == tmp_path / "xdg" / "hpam"
+    monkeypatch.setenv("HPAM_CACHE_DIR", str(tmp_path / "mine"))
+    assert cache_dir() == tmp_path / "mine"
+    monkeypatch.setenv("HPAM_CACHE_DIR", "")  # empty counts as unset
+    assert cache_dir() == tmp_path / "xdg" / "hpam"
+    assert table.cache_dir() == cache_dir() and default_cache_dir() == cache_dir() / "maps"
+
+
+def test_shipped_tables_are_package_data():
+    from importlib.resources import files
+
+    root = shipped_tables_dir()
+    assert root == Path(str(files("hpam_core.table") / "shipped"))
+    assert root.is_relative_to(Path(__import__("hpam_core").__file__).parent)
+    for name in ("table1-a60", "table1-a90", "table1-a120"):
+        assert (root / table_filename(preset(name))).is_file()
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "shipped/*.npz" in cfg["package-data"]["hpam_core.table"]
+    assert not any("tables" in k for k in cfg.get("data-files", {}))  # not under sys.prefix
+
+
+CHILD = """
+import sys
+import hpam_core
+from hpam_core import preset
+from hpam_core.table import ForceTable, get_table, shipped_tables_dir
+
+def no_build(*a, **k):
+    raise SystemExit("rebuilt a shipped table")
+
+ForceTable.build = no_build
+for name in ("table1-a60", "table1-a90", "table1-a120"):
+    assert get_table(preset(name)).design == preset(name)
+print(hpam_core.__file__)
+print(shipped_tables_dir())
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["--prefix", "--target"])
+def test_an_installed_wheel_finds_its_tables_without_rebuilding(how, tmp_path):
+    """Build the wheel from a copy of the source tree, install it with ``pip install --prefix``
+    (as ``--user`` does, outside sys.prefix) or ``--target``, and load the three shipped tables
+    with building disabled and an empty cache."""
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
+        ".git", ".venv", "build", "*.egg-info", "__pycache__", ".pytest_cache", "out", "*.so"))
+    pip = [sys.executable, "-m", "pip", "-q"]
+    subprocess.run([*pip, "wheel", "--no-deps", "-w", str(tmp_path / "dist"), str(src)],
+                   check=True)
+    wheel = next((tmp_path / "dist").glob("hpam-*.whl"))
+    dest = tmp_path / "inst"
+    # --ignore-installed: without it pip uninstalls the hpam of the running environment
+    subprocess.run([*pip, "install", "--no-deps", "--ignore-installed", how, str(dest),
+                    str(wheel)], check=True)
+    site = dest if how == "--target" else next(dest.glob("lib/python3*/site-packages"))
+    env = {**os.environ, "PYTHONPATH": str(site), "HPAM_CACHE_DIR": str(tmp_path / "cache")}
+    r = subprocess.run([sys.executable, "-c", CHILD], env=env, cwd=tmp_path,
+                       capture_output=True, text=True, check=False)
+    assert r.returncode == 0, r.stderr
+    module, shipped = r.stdout.split()
+    assert Path(module).is_relative_to(site) and Path(shipped).is_relative_to(site)
+    assert not (tmp_path / "cache").exists()  # nothing built, nothing cached
+    # and the running environment's own hpam is untouched
+    subprocess.run([sys.executable, "-c", "import hpam_core"], cwd=tmp_path, check=True)
