@@ -60,6 +60,9 @@ typedef struct {
   int numeric;     /* id of the curves field */
   double pad_gain; /* N/m */
   int gas;         /* id of the gas field, -1 without the gas model */
+  /* 1 - exp(-dt / tau) of the last (dt, tau) seen: MuJoCo's filterexact expression, computed
+     once instead of every step (again whenever dt or tau changes) */
+  double dt, tau, keep;
 } hpam_instance;
 
 static const char* const hpam_attributes[] = {"curves", "pad_gain", "gas"};
@@ -189,6 +192,8 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
   out->numeric = id;
   out->pad_gain = pad_gain;
   out->gas = gas;
+  out->dt = out->tau = -1.0;
+  out->keep = 0.0;
   return 0;
 }
 
@@ -223,7 +228,7 @@ static void hpam_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data
 }
 
 /* pressure (kPa) the force of muscle actuator i uses */
-static double hpam_pressure(const mjModel* m, const mjData* d, int i) {
+static double hpam_pressure(const mjModel* m, const mjData* d, int i, hpam_instance* s) {
   int adr = m->actuator_actadr[i];
   if (adr < 0) { /* ideal valve: the (clamped) command */
     double u = d->ctrl[m->actuator_ctrladr[i]];
@@ -240,7 +245,12 @@ static double hpam_pressure(const mjModel* m, const mjData* d, int i) {
   if (m->actuator_dyntype[i] == mjDYN_FILTEREXACT) {
     double tau = m->actuator_dynprm[i * mjNDYN];
     tau = mjMINVAL > tau ? mjMINVAL : tau;
-    act = act + act_dot * tau * (1 - exp(-m->opt.timestep / tau));
+    if (tau != s->tau || m->opt.timestep != s->dt) {
+      s->tau = tau;
+      s->dt = m->opt.timestep;
+      s->keep = 1 - exp(-m->opt.timestep / tau);
+    }
+    act = act + act_dot * tau * s->keep;
   } else {
     act = act + act_dot * m->opt.timestep;
   }
@@ -253,7 +263,7 @@ static double hpam_pressure(const mjModel* m, const mjData* d, int i) {
 
 static void hpam_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
   (void)capability_bit;
-  const hpam_instance* s = (const hpam_instance*)d->plugin_data[instance];
+  hpam_instance* s = (hpam_instance*)d->plugin_data[instance];
   const mjtNum* h = m->numeric_data + m->numeric_adr[s->numeric];
   const int n_p = (int)h[1], n_e = (int)h[2], nf = (int)h[3];
   const double a0 = h[4], a1 = h[5], x_lo = h[6], x_hi = h[7], inv_dp = h[8];
@@ -269,7 +279,7 @@ static void hpam_compute(const mjModel* m, mjData* d, int instance, int capabili
       x = x + a0;
       if (!(x >= x_lo)) x = x_lo; /* NaN -> x_lo: never index outside the table */
       if (x > x_hi) x = x_hi;
-      double y = hpam_pressure(m, d, i) * inv_dp;
+      double y = hpam_pressure(m, d, i, s) * inv_dp;
       if (!(y >= 0.0)) y = 0.0;
       if (y > y_hi) y = y_hi;
       int ix = (int)x, iy = (int)y;
