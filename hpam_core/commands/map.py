@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
     b.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure")
     for a in AXES:
         b.add_argument("--" + a.replace("_", "-"), dest=a, metavar="VALUES",
-                       help=f"axis {a}: a,b,c or lo:hi:n (lo:hi with --sample)")
+                       help=f"axis {a}: a,b,c or lo:hi:n (lo:hi or one value with --sample)")
     b.add_argument("--sample", type=int, default=None, metavar="N",
                    help="N designs from a Latin hypercube over the axis ranges (lo:hi)")
     b.add_argument("--seed", type=int, default=0, help="seed of --sample")
@@ -88,10 +88,10 @@ def designs_from_args(args: argparse.Namespace) -> list:
         for a, text in given.items():
             parts = text.split(":")
             try:
-                lo, hi = (float(x) for x in parts)
+                lo, hi = (float(x) for x in (parts * 2 if len(parts) == 1 else parts))
             except ValueError:
-                raise ValueError(f"--{a.replace('_', '-')} with --sample takes lo:hi, "
-                                 f"got {text!r}") from None
+                raise ValueError(f"--{a.replace('_', '-')} with --sample takes lo:hi (or one "
+                                 f"value), got {text!r}") from None
             ranges[a] = (lo, hi)
         if not ranges:
             raise ValueError("--sample needs at least one axis range (e.g. --alpha-deg 0:150)")

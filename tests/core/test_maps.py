@@ -236,6 +236,12 @@ def test_map_cli_build_info_plot(tmp_path, capsys):
     assert main(["map", "plot", str(out), "--p-kpa", "50", "--out", str(tmp_path / "f"),
                  "--h-max-limit-mm", "40"]) == 0
     assert len(list((tmp_path / "f").glob("*.png"))) == 3
+    assert main(["map", "build", "--out", str(tmp_path / "s.parquet"), "--sample", "3",
+                 "--alpha-deg", "0:150", "--n-fibers", "30:90", "--n-joints", "10", "--p-kpa",
+                 "50", "--eps", "0.05", "--engine", "serial", "--no-cache", "--no-progress"]) == 0
+    s = DesignMap.load(tmp_path / "s.parquet")
+    assert s.n_designs == 3 and set(s.columns["n_joints"]) == {10}
+    capsys.readouterr()
     assert main(["map", "build", "--out", str(out), "--alpha-deg", "0:x:3"]) == 2
     assert "axis values must be" in capsys.readouterr().err
     assert main(["map", "plot", str(out), "--p-kpa", "30", "--out", str(tmp_path)]) == 2
