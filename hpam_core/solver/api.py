@@ -173,7 +173,8 @@ def solve(
     ``x0``: starting joints (N, 3) (e.g. a previous result's ``joints``; its height is moved to
     the target). ``options``: ``tol``, ``ctol``, ``maxiter``, ``curv_tol``, ``eig`` (see
     ``DEFAULT_OPTIONS``); ``light_check`` (newton, default True: gradient-only convergence checks
-    after a certified step from a near-converged point); ``jac`` ("2-point" or "exact") and
+    after a certified step from a near-converged point); ``linalg`` (newton: ``"banded"``,
+    the default, O(N) work per iteration, or ``"dense"``, the reference); ``jac`` ("2-point" or "exact") and
     ``ftol`` (slsqp). Unknown options warn.
 
     Without ``x0``, chains of ``COARSE_START_MIN_N`` joints or more start from the solution at
