@@ -145,7 +145,7 @@ def _rubber_link(ra, za, rb, zb, k: _Constants, stretch: str, order):
         m = np.sqrt(dr * dr + dz * dz)
         l2 = m / k.L0
     ok = (l1 > 0) & (l2 > 0)
-    allok = bool(np.all(ok))
+    allok = bool(ok.all())
     if not allok:
         l1 = np.where(ok, l1, 1.0)
         l2 = np.where(ok, l2, 1.0)
@@ -224,7 +224,7 @@ def _bending(P, k: _Constants, order):
     ext[..., -1] = k.phi_end
     ext[..., 1:-1] = phi
     dphi = ext[..., 1:] - ext[..., :-1]
-    e = k.c_bend * np.sum(dphi * dphi, -1)
+    e = k.c_bend * (dphi * dphi).sum(-1)
     if order == 0:
         return e, None, None
     s2 = rho * rho + dz * dz
@@ -346,7 +346,7 @@ def _assemble(N, batch, g6, H6, bend_g, bend_H, banded=False):
 
     ``g6``, ``H6``: derivatives of f per link (owned, modified in place); ``bend_g``, ``bend_H``:
     derivatives of the bending energy over link vectors, which f subtracts."""
-    nb = int(np.prod(batch, dtype=int))
+    nb = math.prod(batch)
     gidx, hlink, hall = _scatter_index(N, nb)
     if banded:
         keep_link, hlink, keep_all, hall = _band_index(N, nb)
@@ -363,7 +363,7 @@ def _assemble(N, batch, g6, H6, bend_g, bend_H, banded=False):
     if H6 is None:
         return g, None
     if bend_H is None:
-        H = np.bincount(hlink, H6.ravel()[keep_link], minlength=int(np.prod(hshape)))
+        H = np.bincount(hlink, H6.ravel()[keep_link], minlength=math.prod(hshape))
         return g, H.reshape(hshape)
     D, S = bend_H
     H6[..., :3, :3] -= D
@@ -379,7 +379,7 @@ def _assemble(N, batch, g6, H6, bend_g, bend_H, banded=False):
     M *= -1.0
     Mr = M.ravel()
     H = np.bincount(hall, np.concatenate([H6.ravel(), Mr, Mr])[keep_all],
-                    minlength=int(np.prod(hshape)))
+                    minlength=math.prod(hshape))
     return g, H.reshape(hshape)
 
 
@@ -403,14 +403,14 @@ def objective(
     z = P[..., 2]
     ra, rb, za, zb = r[..., :-1], r[..., 1:], z[..., :-1], z[..., 1:]
     v, gq, Hq = _volume_link(ra, za, rb, zb, order)  # gq, Hq owned: scaled in place
-    f = p * np.sum(v, -1)
+    f = p * v.sum(-1)
     if order >= 1:
         gq *= p[..., None, None]
     if order >= 2:
         Hq *= p[..., None, None, None]
     if design.has_rubber:
         er, ger, Her = _rubber_link(ra, za, rb, zb, k, design.stretch, order)
-        f = f - np.sum(er, -1)
+        f = f - er.sum(-1)
         if order >= 1:
             gq -= ger
         if order >= 2:

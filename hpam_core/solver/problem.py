@@ -55,6 +55,8 @@ class ChainProblem:
         self._bound_dir = np.array([[0.0, 1.0], [math.sin(beta), -math.cos(beta)]])
         self._beta = beta
         self.nfev = 0
+        self._pattern_key: tuple | None = None  # active set of the cached banded KKT pattern
+        self._pattern = None
         # constant Hessian pattern of the link constraints: c_k = (|d_k|^2 - L^2) / (2L)
         k = np.arange(N - 1)
         self._k = k
@@ -118,7 +120,11 @@ class ChainProblem:
         """The banded KKT index arrays (:class:`.banded.KKTPattern`) of the current active set."""
         from .banded import kkt_pattern
 
-        return kkt_pattern(self.N, self.d.alpha_deg == 0.0, self.free_h, tuple(self.active))
+        key = tuple(self.active)
+        if key != self._pattern_key:
+            self._pattern = kkt_pattern(self.N, self.d.alpha_deg == 0.0, self.free_h, key)
+            self._pattern_key = key
+        return self._pattern
 
     def cons_sparse(self, P) -> tuple[np.ndarray, np.ndarray]:
         """c (m,) in mm and the nonzeros of the Jacobian on the free variables, in the order of
