@@ -658,3 +658,102 @@ def gradient_tangent(
     g6, _ = _link_blocks_cartesian(P, r, gq, None)
     g, _ = _assemble(N, (), g6, None, bend, None)
     return g
+
+
+def gradient_tangents(
+    P: np.ndarray,
+    design: MuscleDesign,
+    p_mpa: float,
+    dp_mpa: np.ndarray,
+    dks: list[ConstantsTangent | None],
+) -> np.ndarray:
+    """:func:`gradient_tangent` for k directions at once: ``dp_mpa`` (k,) and ``dks`` (k
+    constants tangents, None for none) -> (k, N, 3). The powers and link geometry are shared."""
+    P = np.asarray(P, dtype=float)
+    if P.shape != (design.n_joints, 3):
+        raise ValueError(f"P must have shape ({design.n_joints}, 3), got {P.shape}")
+    k = constants(design)
+    nk = len(dks)
+    dp = np.asarray(dp_mpa, dtype=float).reshape(nk)
+    zero = constants_tangent(design, "ogden_scale")  # any tangent, to shape the zeros
+    dks = [dk if dk is not None else ConstantsTangent(
+        r0=0 * zero.r0, dz0=0.0, L0=0 * zero.L0, area_t=0 * zero.area_t, c_bend=0.0,
+        delta2=0.0, phi_end=0.0, mu=0 * zero.mu, link=0.0) for dk in dks]
+    N = P.shape[0]
+    r = np.hypot(P[:, 0], P[:, 1])
+    z = P[:, 2]
+    ra, rb, za, zb = r[:-1], r[1:], z[:-1], z[1:]
+    gq = dp[:, None, None] * _volume_link(ra, za, rb, zb, 1)[1][None]
+    darea = np.array([dk.area_t for dk in dks])
+    if np.any(darea) or design.has_rubber:
+        r0a = k.r0[:-1]
+        dr0a = np.array([dk.r0[:-1] for dk in dks])
+        l1 = ra / r0a
+        dz = zb - za
+        J2 = np.zeros(ra.shape + (4,))
+        if design.stretch == "paper":
+            l2 = dz / k.dz0
+            rel = np.array([dk.dz0 for dk in dks])[:, None] / k.dz0 * np.ones_like(ra)
+            J2[:, 1] = -1.0 / k.dz0
+            J2[:, 3] = 1.0 / k.dz0
+        else:
+            dr = rb - ra
+            m = np.sqrt(dr * dr + dz * dz)
+            l2 = m / k.L0
+            rel = np.array([dk.L0 for dk in dks]) / k.L0
+            J2[:, 2] = dr / m / k.L0
+            J2[:, 3] = dz / m / k.L0
+            J2[:, 0] = -J2[:, 2]
+            J2[:, 1] = -J2[:, 3]
+        if not (np.all(l1 > 0) and np.all(l2 > 0)):
+            raise ValueError("rubber tangent: the shape is outside the admissible set")
+        dl1 = -l1 * dr0a / r0a
+        dl2 = -l2 * rel
+        _, (w1, w2, w11, w12, w22) = _ogden_w(l1, l2, k.mu, k.alpha, 2)
+        # W is linear in the moduli: its derivative along dmu is W with the moduli dmu
+        p1 = l1[:, None] ** k.alpha
+        p2 = l2[:, None] ** k.alpha
+        p3 = (l1 * l2)[:, None] ** (-k.alpha)
+        dmu = np.array([dk.mu for dk in dks])  # (k, terms)
+        v1 = ((p1 - p3) @ dmu.T).T / l1
+        v2 = ((p2 - p3) @ dmu.T).T / l2
+        dw1 = w11 * dl1 + w12 * dl2 + v1
+        dw2 = w12 * dl1 + w22 * dl2 + v2
+        a = k.area_t
+        g = (darea * w2 + a * dw2)[..., None] * J2 - (a * w2 * rel)[..., None] * J2
+        g[..., 0] += (darea * w1 + a * dw1) / r0a - a * w1 * dr0a / (r0a * r0a)
+        gq = gq - g
+    bend = None
+    dc = np.array([dk.c_bend for dk in dks])
+    if design.fiber_bending and design.n_fibers > 0 and (k.c_bend != 0.0 or np.any(dc)):
+        d = np.diff(P, axis=0)
+        dzl = d[:, 2]
+        rho = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2 + k.delta2)
+        phi = np.arctan2(dzl, rho)
+        s2 = rho * rho + dzl * dzl
+        ux, uy = d[:, 0] / rho, d[:, 1] / rho
+        phi_r = -dzl / s2
+        phi_z = rho / s2
+
+        def curvature(ph, end):  # (..., Lk) -> (..., Lk): dphi_k - dphi_{k+1}
+            end = np.broadcast_to(np.asarray(end, dtype=float)[..., None], ph.shape[:-1] + (1,))
+            ext = np.concatenate([end, ph, end], axis=-1)
+            dd = np.diff(ext, axis=-1)
+            return dd[..., :-1] - dd[..., 1:]
+
+        drho = np.array([dk.delta2 for dk in dks])[:, None] / (2.0 * rho)  # (k, Lk)
+        dphi = phi_r * drho
+        curv = curvature(phi, k.phi_end)
+        gphi = 2.0 * k.c_bend * curv
+        dgphi = 2.0 * dc[:, None] * curv + 2.0 * k.c_bend * curvature(
+            dphi, np.array([dk.phi_end for dk in dks]))
+        grad_phi = np.stack([phi_r * ux, phi_r * uy, phi_z], -1)
+        f_rr = 2.0 * rho * dzl / (s2 * s2)
+        f_rz = (dzl * dzl - rho * rho) / (s2 * s2)
+        dphi_r = f_rr * drho
+        dgrad = np.stack([dphi_r * ux - phi_r * ux * drho / rho,
+                          dphi_r * uy - phi_r * uy * drho / rho, f_rz * drho], -1)
+        bend = dgphi[..., None] * grad_phi + gphi[:, None] * dgrad
+    g6, _ = _link_blocks_cartesian(P, r, gq, None)
+    g, _ = _assemble(N, (nk,), g6, None, bend, None)
+    return g

@@ -44,7 +44,7 @@ import scipy.linalg as sla
 
 from ._blas import single_thread_blas
 from .design import MuscleDesign
-from .energy import constants_tangent, gradient_tangent, objective
+from .energy import constants_tangent, gradient_tangents, objective
 from .solver import SolveResult, Status, solve
 from .solver.banded import BandedLinalg
 from .solver.kkt import first_order
@@ -317,12 +317,13 @@ def _tangents(result, design: MuscleDesign | None, hold: str, linalg: str) -> Ta
     dgrad = np.zeros((len(names), n3))  # d_theta grad_y l at fixed joints
     dc = np.zeros((len(names), m))
     link_force = jtdot(np.concatenate([lam[: N - 1], np.zeros(m - N + 1)])[None])[0]
+    dks = [None if name == "p_kpa" else constants_tangent(design, name) for name in names]
+    dps = np.array([1e-3 if name == "p_kpa" else 0.0 for name in names])  # per kPa, in MPa
+    dgrad -= gradient_tangents(P, design, p_mpa, dps, dks).reshape(len(names), n3)
     for i, name in enumerate(names):
-        if name == "p_kpa":
-            dgrad[i] = -gradient_tangent(P, design, p_mpa, dp_mpa=1e-3).ravel()
+        dk = dks[i]
+        if dk is None:
             continue
-        dk = constants_tangent(design, name)
-        dgrad[i] = -gradient_tangent(P, design, p_mpa, 0.0, dk).ravel()
         if dk.link != 0.0:
             dgrad[i] -= (dk.link / L) * link_force  # grad c_k = +-d_k / L
             dc[i, : N - 1] = -dk.link * (dd + L * L) / (2.0 * L * L)

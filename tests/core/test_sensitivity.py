@@ -273,3 +273,18 @@ def test_no_contraction_has_zero_sensitivities():
     res = max_contraction(preset("table1-a60"), 1e-4)
     assert res.status == Status.NO_CONTRACTION and res.eps == 0.0
     assert set(sensitivities(res).values()) == {0.0}
+
+
+@pytest.mark.parametrize("d", SMALL + [SMALL[0].with_(t_mm=0.0), MuscleDesign(alpha_deg=0.0,
+                                                                           n_joints=7)],
+                         ids=["a60", "a120-paper", "a150", "t0", "a0"])
+def test_batched_gradient_tangents_match_one_at_a_time(d):
+    from hpam_core.energy import gradient_tangents
+
+    P = _shape(d)
+    dks = [None] + [constants_tangent(d, n) for n in DESIGN_TANGENT_FIELDS]
+    dps = np.r_[1e-3, np.zeros(len(DESIGN_TANGENT_FIELDS))]
+    batch = gradient_tangents(P, d, 0.05, dps, dks)
+    for i, (dp, dk) in enumerate(zip(dps, dks)):
+        one = gradient_tangent(P, d, 0.05, dp, dk)
+        np.testing.assert_allclose(batch[i], one, rtol=1e-12, atol=1e-14 * np.max(np.abs(one)))
