@@ -138,7 +138,7 @@ def identities():
                 r_len = abs(sum(lt)) / big_l
                 # where every term vanishes (t = 0, no bending: eps does not depend on p) the
                 # residual is measured against eps itself
-                r_st = abs(sum(st)) / max(big_s, 1e-9 * res.eps)
+                r_st = abs(sum(st)) / (big_s if big_s > 1e-9 * res.eps else res.eps)
             else:  # F ~ length^2 (at fixed eps), F ~ stiffness^1
                 r_len = abs(sum(lt) - 2.0 * res.force_n) / abs(res.force_n)
                 r_st = abs(sum(st) - res.force_n) / abs(res.force_n)
