@@ -179,8 +179,9 @@ def held_resolve(design, p_kpa, h_mm, P0, active, iters=40):
 # the section skips a case that holds none)
 HELD = {
     "h/r=5 a170 t=1": (paper_design(5.0, 170.0, t_mm=1.0), 0.05),
-    "h/r=5 a179 t=1": (paper_design(5.0, 179.0, t_mm=1.0), None),
-    "h/r=5 a179 t=1 no-bend": (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),
+    "h/r=5 a179 t=0.5": (paper_design(5.0, 179.0, t_mm=0.5), None),  # t <= 10 r cos(a/2)
+    "h/r=5 a179 t=0.5 no-bend": (paper_design(5.0, 179.0, t_mm=0.5, fiber_bending=False),
+                                  None),
     "h/r=5 a179 t=0": (paper_design(5.0, 179.0), None),
     "h/r=5 a179 t=0 no-bend": (paper_design(5.0, 179.0, fiber_bending=False), None),
 }

@@ -38,9 +38,6 @@ EPS_CEILING = 0.99  # the continuation stops here (h -> 0)
 # before the free-height solve from its F > 0 end.
 BRACKET_U_REL = 0.01
 BISECTIONS = 30
-# The SLSQP baseline (exact gradients) as the last fallback of a fixed-height solve, then polished
-# by Newton; its dense QP makes it too slow beyond this many joints.
-SLSQP_FALLBACK_MAX_N = 60
 
 
 def relaxed_objective(design: MuscleDesign, p_kpa: float) -> float:
@@ -74,23 +71,13 @@ def extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) ->
 
 def solve_fixed(design: MuscleDesign, p_kpa: float, h_mm: float, x0: np.ndarray | None, *,
                 method: str = "newton", options: dict | None = None) -> SolveResult:
-    """A fixed-height solve that tries harder before it fails: from ``x0``, then cold, then (for
-    Newton, N <= SLSQP_FALLBACK_MAX_N) the SLSQP baseline with exact gradients polished by Newton.
-    Returns the last attempt (check ``success``)."""
-    res = None
+    """A fixed-height solve from ``x0``, then cold if that fails. Returns the last attempt
+    (check ``success``)."""
     if x0 is not None:
         res = solve(design, p_kpa, h_mm, method=method, x0=x0, options=options)
         if res.success:
             return res
-    res = solve(design, p_kpa, h_mm, method=method, options=options)
-    if res.success or method != "newton" or design.n_joints > SLSQP_FALLBACK_MAX_N:
-        return res
-    base = solve(design, p_kpa, h_mm, method="slsqp", x0=x0,
-                 options={**(options or {}), "jac": "exact"})
-    if not np.all(np.isfinite(base.joints)):
-        return res
-    polished = solve(design, p_kpa, h_mm, method=method, x0=base.joints, options=options)
-    return polished if polished.success else res
+    return solve(design, p_kpa, h_mm, method=method, options=options)
 
 
 def no_contraction(design: MuscleDesign, p_kpa: float, nit: int = 0) -> SolveResult:

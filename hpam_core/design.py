@@ -16,9 +16,14 @@ STRETCH_MEASURES = ("meridian", "paper")
 
 # The rubber is modelled as a thin shell: its energy is W times its volume t x (area of the fiber
 # surface), all of it at the fiber's stretches. That stops making sense once the wall is as thick
-# as the muscle is wide; walls thicker than the end radius are refused (t_mm <= r_mm). Refused
-# designs are a sliver of the design space: benchmarks/bench_robustness.py counts them.
+# as the muscle is wide, or many times thicker than its relaxed waist r cos(alpha/2) (alpha -> 180
+# deg pinches the waist to the axis; a 10 mm wall around a 0.09 mm waist stiffens the hoop
+# stretch r / r_0 without bound and the equilibria stop converging). Refused: t_mm > r_mm or
+# t_mm > 10 r_mm cos(alpha/2). In the square alpha in [0, 180), t / r in [0, 1] that is about 3 %
+# (alpha above 2 acos(t / 10 r): above 168.5 deg at t = r, above 178.9 deg at t = r / 10);
+# benchmarks/bench_robustness.py counts the refused designs of its grid.
 T_OVER_R_MAX = 1.0
+T_OVER_WAIST_MAX = 10.0
 
 
 def _check_finite(name: str, value: float) -> float:
@@ -100,8 +105,8 @@ class MuscleDesign:
       r_mm              radius of both end lids, > 0
       h_max_mm          relaxed height, > 0
       alpha_deg         fiber offset angle between the two ends, in [0, 180)
-      t_mm              rubber wall thickness, in [0, r_mm] (0: no rubber energy; a thin shell,
-                        so no thicker than the end radius: T_OVER_R_MAX)
+      t_mm              rubber wall thickness, >= 0 (0: no rubber energy); a thin shell, so at
+                        most r_mm and 10 r_mm cos(alpha/2) (T_OVER_R_MAX, T_OVER_WAIST_MAX)
       n_joints          joints per fiber chain N (N - 1 links), >= 3
       n_fibers          number of fibers in the shell, >= 0
       fiber_diameter_mm fiber wire diameter, >= 0
@@ -135,10 +140,12 @@ class MuscleDesign:
         t = _check_finite("t_mm", self.t_mm)
         if t < 0.0:
             raise ValueError(f"t_mm must be >= 0, got {t}")
-        if t > T_OVER_R_MAX * self.r_mm:
+        t_max = min(T_OVER_R_MAX * self.r_mm, T_OVER_WAIST_MAX * self.waist_mm)
+        if t > t_max:
             raise ValueError(
-                f"t_mm must be in [0, {T_OVER_R_MAX:g} r_mm] = [0, {T_OVER_R_MAX * self.r_mm:g}] "
-                f"mm (the rubber is a thin shell on the fiber surface), got {t}"
+                f"t_mm must be in [0, min({T_OVER_R_MAX:g} r_mm, {T_OVER_WAIST_MAX:g} r_mm "
+                f"cos(alpha/2))] = [0, {t_max:.6g}] mm (the rubber is a thin shell on the fiber "
+                f"surface), got {t}"
             )
         set_(self, "t_mm", t)
         set_(self, "n_joints", _check_int("n_joints", self.n_joints, 3))

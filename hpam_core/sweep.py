@@ -43,6 +43,10 @@ class SweepResult:
     max_result: SolveResult = field(repr=False)
     joints: np.ndarray | None = field(default=None, repr=False)
     seconds: float = 0.0
+    # per point: second-order sufficiency held (a Cholesky certificate of W + rho J^T J, or the
+    # tangent eigenvalue), and that eigenvalue (relative; NaN unless options eig=True)
+    second_order: np.ndarray | None = field(default=None, repr=False)
+    tangent_max_eig: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def total_iterations(self) -> int:
@@ -159,6 +163,9 @@ def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None
         r_max_mm=np.array([r.r_max_mm for r in results]),
         volume_mm3=np.array([r.volume_mm3 for r in results]),
         nit=np.array([0 if r is rmax else r.nit for r in results]),
+        second_order=np.array([r.second_order for r in results]),
+        tangent_max_eig=np.array([np.nan if r.tangent_max_eig is None else r.tangent_max_eig
+                                  for r in results]),
         eps_max=rmax.eps,
         max_result=rmax,
         joints=np.stack([r.joints for r in results]) if keep_joints else None,
@@ -181,6 +188,8 @@ def _no_contraction_sweep(design, p_kpa, fr, rmax, keep_joints, progress, t0) ->
         r_max_mm=np.full(m, rmax.r_max_mm),
         volume_mm3=np.full(m, rmax.volume_mm3),
         nit=np.zeros(m, dtype=int),
+        second_order=np.zeros(m, dtype=bool),
+        tangent_max_eig=np.full(m, np.nan),
         eps_max=0.0,
         max_result=rmax,
         joints=np.repeat(rmax.joints[None], m, axis=0) if keep_joints else None,

@@ -112,6 +112,8 @@ def tangent_max_eig(W, J) -> float:
     m = J.shape[0]
     Q, _ = np.linalg.qr(J.T, mode="complete")
     Z = Q[:, m:]
+    if Z.shape[1] == 0:
+        return -1.0  # no tangent directions: an isolated feasible point, a strict maximum
     w = np.linalg.eigvalsh(Z.T @ W @ Z)
     return float(-w[0] / max(np.max(np.abs(w)), 1e-300))
 

@@ -90,8 +90,12 @@ def test_paper_design_and_unknown_preset():
 
 def test_wall_thicker_than_the_radius_is_refused():
     # the thin-shell rubber model ends at t = r (issue 13: t_mm = 1e6 used to "solve" to F < 0)
-    with pytest.raises(ValueError, match=re.escape("t_mm must be in [0, 1 r_mm] = [0, 25] mm")):
+    with pytest.raises(ValueError, match=re.escape("t_mm must be in [0, min(1 r_mm, 10 r_mm")):
         MuscleDesign(t_mm=1e6)
-    with pytest.raises(ValueError, match="t_mm must be in"):
+    with pytest.raises(ValueError, match=re.escape("= [0, 2] mm")):
         MuscleDesign(r_mm=2.0, t_mm=2.5)
     assert MuscleDesign(r_mm=2.0, t_mm=2.0).t_mm == 2.0  # the bound itself is a design
+    # a wall ten times the relaxed waist r cos(alpha/2): alpha = 179 deg pinches it to 0.087 mm
+    with pytest.raises(ValueError, match="t_mm must be in"):
+        MuscleDesign(r_mm=10.0, h_max_mm=30.0, alpha_deg=179.0, t_mm=1.0)
+    assert MuscleDesign(r_mm=10.0, h_max_mm=30.0, alpha_deg=178.0, t_mm=1.0).t_mm == 1.0

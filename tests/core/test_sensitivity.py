@@ -224,7 +224,7 @@ def test_held_azimuth_bound_terms_match_differences_of_the_held_kkt_solution():
     (the bound terms of the tangent system). Which such result the solver returns depends on its
     path, so the first of a few candidates that holds one is taken."""
     candidates = [
-        (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),
+        (paper_design(5.0, 179.0, t_mm=0.5, fiber_bending=False), None),  # t <= 10 r cos(a/2)
         (paper_design(5.0, 170.0, t_mm=1.0), 0.05),
         (paper_design(5.0, 179.0, fiber_bending=False), 0.05),
         (paper_design(5.0, 179.0, fiber_bending=False), None),
