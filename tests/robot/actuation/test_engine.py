@@ -152,6 +152,34 @@ def test_a_missing_curve_field_is_refused(table):
         spec.compile()
 
 
+@pytest.mark.parametrize("change,message", [
+    ("truncate", "has .* values, expected"),
+    ("version", "not a version-1 curve field"),
+    ("pad_gain", "pad_gain must be a number"),
+])
+def test_bad_plugin_data_is_refused_with_its_reason(worm_curves, change, message):
+    spec = Worm(WormConfig(n_muscles=1), curves=worm_curves).spec.copy()
+    num = spec.numeric("hpam_curves")
+    data = list(num.data)
+    if change == "truncate":
+        num.data = data[:-1]
+    elif change == "version":
+        num.data = [2.0] + data[1:]
+    else:
+        spec.plugins[0].config = {**dict(spec.plugins[0].config), "pad_gain": "-3"}
+    with pytest.raises(ValueError, match=message):
+        spec.compile()
+
+
+def test_a_nan_length_does_not_read_outside_the_curves(table):
+    """A broken state (NaN tendon length) gives a finite lookup at the clamp, never a crash."""
+    arm = Arm(ArmConfig(n_segments=1), curves=arm_curves(table))
+    arm.set_pressures(30.0)
+    arm.data.qpos[:] = np.nan
+    mujoco.mj_forward(arm.model, arm.data)
+    assert np.all(np.isfinite(arm.data.actuator_force))
+
+
 def test_library_is_the_packages_own():
     lib = plugin.load()
     assert lib == plugin.library_path()
