@@ -253,7 +253,7 @@ def test_held_azimuth_bound_terms_match_differences_of_the_held_kkt_solution():
     (preset("table1-a60"), None),
     (preset("table1-a120"), 0.1),
     (MuscleDesign(alpha_deg=0.0), 0.1),  # planar
-    (paper_design(5.0, 179.0, t_mm=1.0, fiber_bending=False), None),  # may hold bounds
+    (paper_design(5.0, 179.0, t_mm=0.5, fiber_bending=False), None),  # may hold bounds
     (paper_design(3.0, 90.0, n_joints=91), None),  # a long chain
 ], ids=["a60-free", "a120-fixed", "a0-fixed", "a179-free", "N91-free"])
 def test_banded_and_dense_tangent_systems_agree(d, eps):
