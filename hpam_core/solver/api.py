@@ -10,7 +10,7 @@ import numpy as np
 
 from .._blas import single_thread_blas
 from ..design import MuscleDesign
-from ..energy import energy_terms
+from ..energy import energy_terms, volume
 from .kkt import KKTPoint, kkt_point, tangent_max_eig
 from .newton import newton
 from .options import (
@@ -105,6 +105,11 @@ def build_result(prob: ChainProblem, pt: KKTPoint, status: Status, nit: int, met
     force = 0.0 if prob.free_h else prob.force(pt.G, pt.lam, P)
     r_max = float(np.max(np.hypot(P[:, 0], P[:, 1])))
     status, tmax, second_ok = _judge(prob, pt, status, method, opts)
+    if status == Status.CONVERGED and prob.free_h and not terms.f > prob.p_mpa * float(
+            volume(d.relaxed_joints())):
+        # the branch from rest has F > 0 up to eps_max, so f* rises above its relaxed value
+        # p V_relaxed (no stored elastic energy) on the way: this maximum is on another branch
+        status = Status.NOT_FROM_REST
     if not (np.all(np.isfinite(P)) and np.isfinite(terms.f) and np.isfinite(force)):
         status = Status.NON_FINITE
     return SolveResult(

@@ -21,6 +21,7 @@ class Status(IntEnum):
     AZIMUTH_BOUNDS_VIOLATED = 6
     BASELINE_NOT_STATIONARY = 7
     NO_CONTRACTION = 8
+    NOT_FROM_REST = 9
 
     @property
     def message(self) -> str:
@@ -46,5 +47,9 @@ STATUS_MESSAGES: dict[Status, str] = {
         "no measurable contraction: pressure cannot overcome the rubber and fiber bending "
         "(F <= 0 already at eps = 1e-6 on the branch from rest); eps_max reported as 0, "
         "relaxed shape, F = 0"
+    ),
+    Status.NOT_FROM_REST: (
+        "converged to a maximum of f at free height that is not on the branch from rest "
+        "(f <= p V_relaxed); hpam_core.max_contraction follows that branch"
     ),
 }
