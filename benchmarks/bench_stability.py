@@ -36,9 +36,8 @@ def valves():
     """(label, Worm keyword arguments) of the valve models of the grid."""
     out = [(f"lag {tau * 1e3:g} ms" if tau else "ideal", {"valve_tau_s": tau})
            for tau in (0.0, 0.005, 0.05, 0.2)]
-    out.append(("gas (defaults)", {"gas": GasConfig(), "actuation": "numpy"}))
-    out.append(("gas C x4", {"gas": GasConfig(sonic_conductance_dm3_s_bar=2.0),
-                             "actuation": "numpy"}))
+    out.append(("gas (defaults)", {"gas": GasConfig()}))
+    out.append(("gas C x4", {"gas": GasConfig(sonic_conductance_dm3_s_bar=2.0)}))
     return out
 
 
@@ -55,7 +54,7 @@ def main(quick: bool) -> None:
     cfg0 = WormConfig()
     curves = Worm.make_curves(get_table(cfg0.design), cfg0)
     dur = 2.0 if quick else 3.0
-    dts = [1e-4, 2e-4, 5e-4, 1e-3] if quick else [5e-5, 1e-4, 2e-4, 5e-4, 1e-3]
+    dts = [5e-5, 1e-4, 5e-4, 1e-3] if quick else [5e-5, 1e-4, 2e-4, 5e-4, 1e-3]
     ref_dt = 2.5e-5
     print(f"== Stability guard vs gait speed (default gait, {dur:g} s runs; reference: the same "
           f"valve at dt = {ref_dt:g} s)")

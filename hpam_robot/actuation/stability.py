@@ -40,8 +40,11 @@ import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-SAFETY = 0.5
-"""Fraction of the explicit stability limit the guard accepts (accuracy margin): omega dt <= 1."""
+SAFETY = 0.2
+"""Fraction of the explicit stability limit the guard accepts (accuracy margin): omega dt <= 0.4.
+Chosen from benchmarks/bench_stability.py: the ideal valve's gait speed is 7 % off its converged
+value at dt = 0.42 x its limit (5e-5 s) and within 1 % at 0.21 x (2.5e-5 s); the first-order
+valves are within 1 % up to about 0.5 x theirs."""
 
 MODES = ("raise", "warn", "off")
 

@@ -10,6 +10,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..actuation.bank import CurveResolution
+from ..actuation.pneumatics import GasConfig
 from ..robots.arm import Arm, ArmConfig
 from . import _common
 from .base import MuscleEnv
@@ -134,6 +135,7 @@ class ArmEnv(MuscleEnv):
     | frame_skip             | None          | physics steps per env step, in [1, 1e5] (instead of control_period_s) |
     | valve_tau_s            | 0.05          | valve time constant (s), in [0, 10] |
     | stability              | "raise"       | the stability guard: "raise", "warn" or "off" (hpam_robot.actuation.stability) |
+    | gas                    | None          | GasConfig (regulator command): the gas model (ISO 6358 valve into the muscle volume) instead of the first-order valve |
     | table_resolution       | None          | dict of ``get_table`` keys; None: the shipped default |
     | curve_resolution       | None          | :class:`CurveResolution` of the per-step lookup |
     | target_sampling        | "reachable"   | "reachable" or "fixed" |
@@ -182,6 +184,7 @@ class ArmEnv(MuscleEnv):
         frame_skip: int | None = None,
         valve_tau_s: float = 0.05,
         stability: str = "raise",
+        gas: GasConfig | None = None,
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
         target_sampling: str = "reachable",
@@ -205,7 +208,7 @@ class ArmEnv(MuscleEnv):
         super().__init__(
             design=design, config=arm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
-            stability=stability,
+            stability=stability, gas=gas,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
             pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign
 
 from ..actuation.bank import CurveResolution
+from ..actuation.pneumatics import GasConfig
 from ..robots.base import MuscleRobot, RobotConfig
 from . import _common
 
@@ -65,6 +66,7 @@ class MuscleEnv(gym.Env):
         width: int,
         height: int,
         stability: str = "raise",
+        gas: GasConfig | None = None,
     ) -> None:
         ccls = self.robot_class.config_class
         if config is not None and not isinstance(config, ccls):
@@ -85,6 +87,10 @@ class MuscleEnv(gym.Env):
             raise ValueError(f"stability must be one of ('raise', 'warn', 'off'), got "
                              f"{stability!r}")
         self.stability = stability
+        if gas is not None and (not isinstance(gas, GasConfig) or gas.command != "regulator"):
+            raise ValueError("gas must be None or a GasConfig with command='regulator' (the "
+                             f"actions are regulator setpoints), got {gas!r}")
+        self.gas = gas
         self.pressure_cost_weight = _common.check_number(
             "pressure_cost_weight", pressure_cost_weight, 0.0, 1e6)
         if curve_resolution is not None and not isinstance(curve_resolution, CurveResolution):
@@ -110,7 +116,7 @@ class MuscleEnv(gym.Env):
         else:  # a force lookup of the caller's: used as it is, curves made for this env
             curves = cls.make_curves(self.design, config, cres)
         self.robot = cls(config, curves=curves, valve_tau_s=self.valve_tau_s,
-                         stability=self.stability)
+                         stability=self.stability, gas=self.gas)
         self.model, self.data, self.bank = self.robot.model, self.robot.data, self.robot.bank
         self.p_kpa_max = float(curves.p_kpa_max)
         self._command = np.zeros(self.robot.n_muscles)

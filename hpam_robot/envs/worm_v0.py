@@ -9,6 +9,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from ..actuation.bank import CurveResolution
+from ..actuation.pneumatics import GasConfig
 from ..robots.worm import Worm, WormConfig
 from . import _common
 from .base import MuscleEnv
@@ -135,6 +136,7 @@ class WormEnv(MuscleEnv):
     | frame_skip               | None           | physics steps per env step, in [1, 1e5] (instead of control_period_s) |
     | valve_tau_s              | 0.05           | valve time constant (s), in [0, 10] |
     | stability                | "raise"        | the stability guard: "raise", "warn" or "off" (hpam_robot.actuation.stability) |
+    | gas                      | None           | GasConfig (regulator command): the gas model (ISO 6358 valve into the muscle volume) instead of the first-order valve |
     | table_resolution         | None           | dict of ``get_table`` keys (p_kpa_max, n_p, n_eps, p_scale_kpa); None: the shipped default |
     | curve_resolution         | None           | :class:`CurveResolution` of the per-step lookup |
     | forward_reward_weight    | 1.0            | in [0, 1e6] |
@@ -184,6 +186,7 @@ class WormEnv(MuscleEnv):
         frame_skip: int | None = None,
         valve_tau_s: float = 0.05,
         stability: str = "raise",
+        gas: GasConfig | None = None,
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
         forward_reward_weight: float = 1.0,
@@ -206,7 +209,7 @@ class WormEnv(MuscleEnv):
         super().__init__(
             design=design, config=worm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
-            stability=stability,
+            stability=stability, gas=gas,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
             pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)
