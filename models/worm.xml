@@ -220,6 +220,48 @@
       <site site="lid5_front"/>
       <site site="lid6_rear"/>
     </spatial>
+    <fixed name="floor0" frictionloss="0.08829" springlength="0">
+      <joint joint="lid0_x" coef="1"/>
+    </fixed>
+    <fixed name="floor1" frictionloss="0.11772" springlength="0.001">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+    </fixed>
+    <fixed name="floor2" frictionloss="0.11772" springlength="0.002">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+      <joint joint="lid2_x" coef="1"/>
+    </fixed>
+    <fixed name="floor3" frictionloss="0.11772" springlength="0.003">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+      <joint joint="lid2_x" coef="1"/>
+      <joint joint="lid3_x" coef="1"/>
+    </fixed>
+    <fixed name="floor4" frictionloss="0.11772" springlength="0.004">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+      <joint joint="lid2_x" coef="1"/>
+      <joint joint="lid3_x" coef="1"/>
+      <joint joint="lid4_x" coef="1"/>
+    </fixed>
+    <fixed name="floor5" frictionloss="0.11772" springlength="0.005">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+      <joint joint="lid2_x" coef="1"/>
+      <joint joint="lid3_x" coef="1"/>
+      <joint joint="lid4_x" coef="1"/>
+      <joint joint="lid5_x" coef="1"/>
+    </fixed>
+    <fixed name="floor6" frictionloss="0.08829" springlength="0.006">
+      <joint joint="lid0_x" coef="1"/>
+      <joint joint="lid1_x" coef="1"/>
+      <joint joint="lid2_x" coef="1"/>
+      <joint joint="lid3_x" coef="1"/>
+      <joint joint="lid4_x" coef="1"/>
+      <joint joint="lid5_x" coef="1"/>
+      <joint joint="lid6_x" coef="1"/>
+    </fixed>
   </tendon>
 
   <equality>

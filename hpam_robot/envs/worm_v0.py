@@ -128,7 +128,7 @@ class WormEnv(MuscleEnv):
     | n_segments               | 6              | number of muscles n, in [1, 32] |
     | pipe_radius_m            | 0.030          | inner radius of the pipe (m), in (r, r + h_max / 2] |
     | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
-    | floor_friction           | 0.6            | Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]; None: worm_config's (WormConfig's default 0 floats the worm) |
+    | floor_friction           | 0.6            | Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]; None: worm_config's (WormConfig's default is 0.6 too) |
     | pipe_ahead_m             | 2.0            | pipe beyond the head at the start (m), in [0, 100] (a fast gait covers < 1 m in 10 s); None: worm_config's |
     | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields unless passed as None |
     | timestep_s               | 1e-4           | physics timestep (s) (WormConfig's range) |

@@ -37,12 +37,20 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
 - The pipe is a ring of ``n_wall_sides`` flat boxes per ``pipe_segment_m`` of length (MuJoCo
   collides a concave mesh as its convex hull), aligned so every pad faces the middle of a face.
   Only pads collide, and only with the wall.
-- Weight on the pipe floor (optional, ``floor_friction`` > 0; default 0: the worm floats): the
-  lids only slide along x, so gravity loads no contact, and a worm whose pads are clear of the
+- Weight on the pipe floor (``floor_friction`` > 0; default 0.6, as the Worm-v0 env; 0: the worm
+  floats): the lids only slide along x, so gravity loads no contact, and a worm whose pads are clear of the
   wall would glide without resistance. With ``floor_friction`` = mu_f, each lid k gets a Coulomb
   friction mu_f * m_k * |g| against its world-frame axial motion (m_k: the lid's mass plus half
   of each adjoining muscle's), as the fixed tendon ``floor{k}`` = sum_{j <= k} q_j (lid k's world
-  x) with that ``frictionloss``.
+  x) with that ``frictionloss``. The default 0.6 is an assumed value of the order of rubber or
+  plastic lids on a dry pipe (not measured).
+- Tether (optional, ``tether_drag_n_per_m`` > 0; default 0): a supply tube paid out behind the
+  tail and dragged along the pipe floor pulls the tail lid back with a force that grows with the
+  distance travelled, F = tether_drag_n_per_m * max(x_tail - x_start, 0) (the tether's friction
+  mu_t times its weight per metre, e.g. 0.5 x 0.2 N/m for 20 g/m of tube). Modelled as a
+  one-sided spring (the fixed tendon ``tether`` = lid 0's x with a deadband below 0): it is in
+  the engine and costs nothing, but keeps its tension when the worm stops (a dragged tether's
+  friction would relax to its static value) and never pushes.
 
 Units: SI (m, kg, s, N); muscle designs in mm (hpam_core); pressures in kPa.
 """
@@ -108,6 +116,8 @@ class WormConfig(RobotConfig):
     gravity                 (3,) m/s^2
     floor_friction          Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]
                             (0: no floor contact, the worm floats; see the module docstring)
+    tether_drag_n_per_m     pull of a dragged tether per metre travelled, in [0, 1e3] N/m (0: no
+                            tether; see the module docstring)
     """
 
     n_muscles: int = 6
@@ -129,10 +139,12 @@ class WormConfig(RobotConfig):
     pipe_ahead_m: float = 0.6
     wall_thickness_m: float = 0.003
     timestep_s: float = DEFAULT_TIMESTEP_S
-    floor_friction: float = 0.0
+    floor_friction: float = 0.6
+    tether_drag_n_per_m: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        _check("tether_drag_n_per_m", self.tether_drag_n_per_m, 0.0, 1e3)
         r, h = self.r_m, self.h_max_m
         _check("n_muscles", self.n_muscles, 1, 32, integer=True)
         _check("pipe_radius_m", self.pipe_radius_m, r, r + 0.5 * h, lo_open=True)
@@ -321,6 +333,16 @@ def build_spec(config: WormConfig = WormConfig()) -> mujoco.MjSpec:
             for j in range(k + 1):
                 ft.wrap_joint(f"lid{j}_x", 1.0)
             ft.frictionloss = c.floor_friction * m_k * g
+    if c.tether_drag_n_per_m > 0:  # one-sided spring on the tail lid's world x (lid0_x)
+        tt = spec.add_tendon(name="tether")
+        tt.wrap_joint("lid0_x", 1.0)
+        st = np.zeros(len(tt.stiffness)) if _is_list(tt.stiffness) else 0.0
+        if _is_list(tt.stiffness):
+            st[0] = c.tether_drag_n_per_m
+            tt.stiffness = st.tolist()
+        else:
+            tt.stiffness = c.tether_drag_n_per_m
+        tt.springlength = [-1e6, 0.0]  # deadband below 0: pulls back only ahead of the start
     # actuators muscle by muscle: [muscle k, pad k_0 .. pad k_{n_pads-1}], so the bank writes
     # all controls of a step in one contiguous block
     kp = c.pad_servo_n_per_m

@@ -33,8 +33,9 @@ def test_worm_model_dimensions_follow_the_design(design):
     m = build_spec(cfg).compile()
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
-    np.testing.assert_allclose(d.ten_length, design.h_max_mm * 1e-3, rtol=1e-12)
-    np.testing.assert_allclose(m.tendon_range[:, 1], design.h_max_mm * 1e-3, rtol=1e-12)
+    muscles = [m.tendon(f"muscle{k}").id for k in range(3)]  # (the floor tendons are others)
+    np.testing.assert_allclose(d.ten_length[muscles], design.h_max_mm * 1e-3, rtol=1e-12)
+    np.testing.assert_allclose(m.tendon_range[muscles, 1], design.h_max_mm * 1e-3, rtol=1e-12)
     # lid radius and pad outer surface at the muscle's end radius r
     assert m.geom("lid0").size[0] == pytest.approx(design.r_mm * 1e-3)
     pad = m.geom("pad0_0")

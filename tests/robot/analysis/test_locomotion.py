@@ -55,14 +55,15 @@ def test_all_muscles_in_phase_do_not_crawl(worm, gait_run):
 def test_no_pressure_no_motion(worm):
     worm.reset()
     tr = simulate(worm, TravellingWave(pressure_kpa=0.0), 1.0)
-    assert abs(tr.advance_m()) < 1e-9
+    # < 1 um: the floor's (soft) friction lets the settling lids shift the centroid a little
+    assert abs(tr.advance_m()) < 1e-6
     # the lids only settle by ~0.4 um as the spring preload meets the (stiff, soft) fiber limit
     assert np.abs(tr.lid_x_m - tr.lid_x_m[0]).max() < 1e-5
     assert np.abs(tr.eps).max() < 1e-4
 
 
 def test_zero_friction_conserves_momentum_and_does_not_advance(worm_curves, worm, gait_run):
-    w0 = Worm(WormConfig(friction=0.0), curves=worm_curves)
+    w0 = Worm(WormConfig(friction=0.0, floor_friction=0.0), curves=worm_curves)
     tr = simulate(w0, TravellingWave(), FAST_S)
     assert tr.eps.max() > 0.1  # the gait ran and the pads pressed the wall
     assert tr.wall_force_n.max() > 50.0

@@ -1,5 +1,6 @@
 """The worm builder: configuration checks, MJCF round trip, and the physics of the wall pads."""
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -52,3 +53,25 @@ def test_no_wall_force_while_the_bulge_is_inside_the_pipe(worm, table):
     assert np.all(r_mm * 1e-3 < worm.config.pipe_radius_m)
     assert np.all(worm.bank.eps > 0.01)  # they did contract
     assert np.all(worm.wall_force_n() == 0.0)
+
+
+def test_tether_pulls_the_tail_back_in_proportion_to_the_distance(worm_curves):
+    from hpam_robot.robots.worm import Worm, WormConfig
+
+    k = 2.0  # N/m
+    w = Worm(WormConfig(n_muscles=2, tether_drag_n_per_m=k, floor_friction=0.0),
+             curves=worm_curves)
+    dof = w.lid_dof_adr[0]
+    for x, f in ((0.1, -k * 0.1), (0.35, -k * 0.35), (-0.05, 0.0)):
+        w.reset()
+        w.data.qpos[w.lid_qpos_adr[0]] = x
+        mujoco.mj_forward(w.model, w.data)
+        assert w.data.qfrc_passive[dof] == pytest.approx(f, rel=1e-12, abs=1e-12)
+    with pytest.raises(ValueError, match="tether_drag_n_per_m"):
+        WormConfig(tether_drag_n_per_m=-1.0)
+
+
+def test_the_weight_rests_on_the_floor_by_default():
+    from hpam_robot.robots.worm import WormConfig
+
+    assert WormConfig().floor_friction == 0.6
