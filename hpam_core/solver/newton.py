@@ -136,42 +136,53 @@ def _escape_saddle(prob: ChainProblem, x: np.ndarray, f: float, Z, V) -> np.ndar
     return None if best is None else best[1]
 
 
-def _merit(prob: ChainProblem, x: np.ndarray, mu: float, ahead: list | None = None):
-    """l1 merit g + mu |c|_1 at x and the constraints c there (None where g is not finite).
-    With ``ahead`` (a list), the objective is evaluated with its Hessian, kept there as
-    [x, f, grad, Hessian] for the next iteration."""
-    if ahead is None:
+@dataclass(frozen=True, eq=False)
+class _Evaluation:
+    """The objective f (N mm), its gradient (N, 3) and Hessian (band or dense) at the free
+    variables x: a line search's trial point evaluated for the next iteration."""
+
+    x: np.ndarray
+    f: float
+    grad: np.ndarray
+    hess: np.ndarray
+
+
+def _merit(prob: ChainProblem, x: np.ndarray, mu: float, hessian_banded: bool | None = None):
+    """(l1 merit g + mu |c|_1 at x, the constraints c there (None where g is not finite), the
+    evaluation with the Hessian when ``hessian_banded`` is not None, else None)."""
+    ev = None
+    if hessian_banded is None:
         g = prob.value(x)
     else:
         prob.nfev += 1
-        f, Gp, Hp = objective(prob.joints(x), prob.d, prob.p_mpa, 2, banded=ahead[0])
-        ahead[:] = [x, f, Gp, Hp]
+        f, Gp, Hp = objective(prob.joints(x), prob.d, prob.p_mpa, 2, banded=hessian_banded)
+        ev = _Evaluation(x, f, Gp, Hp)
         g = -float(f)
     if not np.isfinite(g):
-        return g, None
+        return g, None, ev
     c = prob.cons_values(prob.joints(x))
-    return g + mu * np.sum(np.abs(c)), c
+    return g + mu * np.sum(np.abs(c)), c, ev
 
 
-def _line_search(prob, la, x, d, f, Gx, fo: FirstOrder, mu: float, ahead: list | None):
+def _line_search(prob, la, x, d, f, Gx, fo: FirstOrder, mu: float, eager: bool):
     """Backtracking on the l1 merit with a second-order correction at the first trial.
-    Returns (accepted point, step length) or None. ``ahead``: evaluate the first trial point
-    with its Hessian (see EAGER_HESSIAN_STAT)."""
+    Returns (accepted point, step length, its _Evaluation or None) or None. ``eager``: the first
+    trial point is evaluated with its Hessian (see EAGER_HESSIAN_STAT)."""
     csum = np.sum(np.abs(fo.c))
     phi0 = -f + mu * csum
     dphi = min(Gx @ d - mu * csum, 0.0)
     alpha = 1.0
     for ls in range(LINE_SEARCH_STEPS):
         xt = x + alpha * d
-        phi, ct = _merit(prob, xt, mu, ahead if ls == 0 else None)
+        phi, ct, ev = _merit(prob, xt, mu, la.banded if (eager and ls == 0) else None)
         if ct is not None:
             if phi <= phi0 + ARMIJO * alpha * dphi:
-                return xt, alpha
+                return xt, alpha, ev
             if ls == 0:
                 xs = xt - la.correction(prob, fo, ct)
-                phis, cs = _merit(prob, xs, mu)
+                phis, cs, _ = _merit(prob, xs, mu)
                 if cs is not None and phis <= phi0 + ARMIJO * dphi:
-                    return xs, alpha
+                    return xs, alpha, None
         alpha *= 0.5
     return None
 
@@ -195,16 +206,16 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
     light_ok = opts.light_check and not opts.eig
     trust = 1.0  # scale of the flipped-curvature step's caps
     prev: _CertifiedStep | None = None  # the previous iterate, when its certified step was whole
-    ahead: list = [la.banded]  # [x, f, grad, Hessian] evaluated by the last line search
+    ahead: _Evaluation | None = None  # the accepted point, evaluated by the line search
     for nit in range(1, opts.maxiter + 1):
         P = prob.joints(x)
         light = light_ok and prev is not None and prev.stat <= LIGHT_CHECK_STAT
-        if ahead[0] is x:
-            _, f, Gp, Hp = ahead
+        if ahead is not None and ahead.x is x:
+            f, Gp, Hp = ahead.f, ahead.grad, ahead.hess
         else:
             f, Gp, Hp = objective(P, prob.d, prob.p_mpa, 1 if light else 2, banded=la.banded)
             prob.nfev += 1
-        ahead[:] = [la.banded]
+        ahead = None
         if not np.isfinite(f):
             status = Status.NON_FINITE
             break
@@ -276,18 +287,18 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
         if step is not None and fo.stat <= FULL_STEP_STAT and fo.cres <= FULL_STEP_CRES:
             # inside the region of quadratic convergence a certified Newton step is taken whole;
             # the next iteration's check verifies it (and falls back to full iterations)
-            found = (x + d, 1.0)
+            found = (x + d, 1.0, None)
         else:
             eager = step is not None and fo.stat <= EAGER_HESSIAN_STAT
-            found = _line_search(prob, la, x, d, f, Gx, fo, mu, ahead if eager else None)
+            found = _line_search(prob, la, x, d, f, Gx, fo, mu, eager)
         if found is None:
             # at round-off level no merit decrease is measurable: accept if already tiny
             if fo.stat < ROUNDOFF_ACCEPT * tol and fo.cres < ROUNDOFF_ACCEPT * ctol:
-                found = (x + d, 0.0)
+                found = (x + d, 0.0, None)
             else:
                 status = Status.LINE_SEARCH_FAILED
                 break
-        x, alpha = found
+        x, alpha, ahead = found
         if step is None and alpha > 0.0:
             # the flipped step's box: shrink to what the line search accepted (near the
             # straight relaxed chain the constraints curve on a scale far below a link), and
