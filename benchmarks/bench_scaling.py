@@ -37,14 +37,18 @@ P_KPA = 50.0
 NS = (10, 20, 30, 61, 121, 241, 500)
 
 
-def timed(fn, repeat):
-    """(median wall s, best wall s, last result). On a shared machine the best of the repeats
-    is the figure least disturbed by other processes; the median is printed beside it."""
-    ws, out = [], None
+def timed(fn, repeat, cpu: list | None = None):
+    """(median wall s, best wall s, last result); the median CPU time of the process is appended
+    to ``cpu`` if given. On a shared machine the best repeat and the CPU time are the figures
+    least disturbed by other processes; the median wall time is printed beside them."""
+    ws, cs, out = [], [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         out = fn()
         ws.append(time.perf_counter() - t0)
+        cs.append(time.process_time() - c0)
+    if cpu is not None:
+        cpu.append(statistics.median(cs))
     return statistics.median(ws), min(ws), out
 
 
@@ -68,14 +72,15 @@ def section_n(full: bool) -> None:
               f"{'dense ms':>9} {'it':>3} | {'generic ms':>10} {'it':>3} {'ms/it':>7} | "
               f"{'generic/banded':>14} {'|d eps|':>8}")
         rows = []
+        cpu: list = []
         for N in NS:
             d = preset("table1-a60").with_(n_joints=N)
-            rep = 31 if N <= 30 else (9 if N <= 121 else 3)
+            rep = 31 if N <= 30 else (15 if N <= 241 else 7)
             solve(d, P_KPA, eps=eps)  # warm caches
-            tb, cb, rb = timed(lambda d=d, e=eps: solve(d, P_KPA, eps=e), rep)
+            tb, cb, rb = timed(lambda d=d, e=eps: solve(d, P_KPA, eps=e), rep, cpu)
             td, _, rd = timed(lambda d=d, e=eps: solve(d, P_KPA, eps=e,
                                                        options={"linalg": "dense"}),
-                              max(1, rep // 3))
+                              3 if N <= 121 else 1)
             if N >= 500 and not full:
                 to, ro = math.nan, None
             else:
@@ -91,11 +96,12 @@ def section_n(full: bool) -> None:
         tail = [r for r in rows if r[0] >= 61]
         kb = exponent([r[0] for r in tail], [r[1] for r in tail])
         kc = exponent([r[0] for r in tail], [r[3] for r in tail])  # on the best repeats
+        kcpu = exponent([r[0] for r in tail], [c for r, c in zip(rows, cpu) if r[0] >= 61])
         old = [(r[0], r[2]) for r in tail if math.isfinite(r[2])]
         ko = exponent([r[0] for r in old], [r[1] for r in old]) if len(old) >= 2 else math.nan
         kall = exponent([r[0] for r in rows], [r[1] for r in rows])
-        print(f"fitted exponent, time ~ N^k over N = 61..500: banded k = {kb:.2f} (medians), "
-              f"{kc:.2f} (best repeats) (target <= 1.2; wall over N = 10..500: {kall:.2f}); generic start + dense "
+        print(f"fitted exponent, time ~ N^k over N = 61..500: banded k = {kb:.2f} (median wall), "
+              f"{kc:.2f} (best wall), {kcpu:.2f} (median CPU) (target <= 1.2; median wall over N = 10..500: {kall:.2f}); generic start + dense "
               f"k = {ko:.2f} (over the N it ran)")
         if not full:
             print("(generic start at N = 500 skipped: --full runs it; issue 13 measured 8 s (max) "
