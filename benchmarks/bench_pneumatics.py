@@ -4,12 +4,13 @@ The worm crawls the default gait (TravellingWave: T = 1 s, 50 kPa) with its musc
 model (hpam_robot.actuation.pneumatics, in-engine), one parameter changed at a time from the
 GasConfig defaults; the first-order valve (today's default, tau = 50 ms) and the ideal valve are
 printed beside it. Each row: speed, its change against the gas defaults, the time the chamber
-of a still, relaxed muscle takes to reach 90 % of 50 kPa (t90), and wall time.
+of a still, relaxed muscle takes to reach 90 % of 50 kPa (t90), and wall time. A first table
+checks the gas model against closed forms and a stroke's work against p dV.
 
 The defaults are documented values, not measurements (GasConfig's docstring gives each source);
 this table says which of them decide the result.
 
-Run: ``.venv/bin/python benchmarks/bench_pneumatics.py [--quick]`` (one table; ~2 minutes on one
+Run: ``.venv/bin/python benchmarks/bench_pneumatics.py [--quick]`` (two tables; ~2 minutes on one
 core; ``--quick``: 2 s runs).
 """
 
@@ -25,6 +26,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from hpam_core.table import get_table
+from hpam_robot.actuation import pneumatics as pn
+from hpam_robot.actuation.bank import MuscleCurves
 from hpam_robot.actuation.chamber import ChamberModel
 from hpam_robot.actuation.pneumatics import GasConfig
 from hpam_robot.analysis.locomotion import simulate, summarize
@@ -72,9 +75,79 @@ def t90_s(curves, kw) -> float:
     return float("inf")
 
 
+def _euler(cfg: GasConfig, v_m3: float, p0_pa: float, u: float, t_end: float, n: int):
+    """Explicit Euler (the banks' scheme) of a rigid chamber's absolute pressure: t, P."""
+    src, gain = pn.source_and_gain(cfg, u)
+    dt = t_end / n
+    P = np.empty(n + 1)
+    P[0] = p0_pa
+    for k in range(n):
+        q = pn.net_inflow_kg_s(P[k], src, gain, cfg.critical_ratio, cfg.linear_slope)
+        P[k + 1] = P[k] + dt * float(pn.pressure_rate_pa_s(P[k], v_m3, 0.0, 0.0, 0.0, q,
+                                                           cfg.rt_j_kg, cfg.polytropic_n))
+    return np.arange(n + 1) * dt, P
+
+
+def closed_forms() -> None:
+    """The gas model against closed forms (rigid 100 cm^3 chamber, 2000 Euler steps each), and
+    a stroke's work against p dV (Table 1 muscle with t = 0 and no bending: F = p dV/dh)."""
+    print("== Gas model against closed forms (max relative error over the run)")
+    v = 100e-6
+    rows = []
+    c = GasConfig(command="valve", supply_kpa=600.0)
+    ps, pa = (600.0 + c.atmosphere_kpa) * 1e3, c.atmosphere_kpa * 1e3
+    rate = c.rt_j_kg * c.flow_gain_kg_s_pa * ps / v
+    t_c = (c.critical_ratio * ps - pa) / rate
+    t, P = _euler(c, v, pa, 1.0, t_c, 2000)
+    rows.append(("choked fill, P linear in t to b Ps", np.max(np.abs(P / (pa + rate * t) - 1))))
+    k = c.rt_j_kg * c.flow_gain_kg_s_pa / v
+    t_c = np.log(ps * c.critical_ratio / pa) / k
+    t, P = _euler(c, v, ps, -1.0, t_c, 2000)
+    rows.append(("choked vent, P = P0 exp(-k t)", np.max(np.abs(P / (ps * np.exp(-k * t)) - 1))))
+    c0 = GasConfig(critical_ratio=0.0)
+    w = c0.rt_j_kg * c0.flow_gain_kg_s_pa / v
+    p_set = (50.0 + c0.atmosphere_kpa) * 1e3
+    a0 = np.arcsin(pa / p_set)
+    t_end = (np.arcsin(0.99) - a0) / w
+    t, P = _euler(c0, v, pa, 50.0, t_end, 2000)
+    rows.append(("b = 0 fill, P = Ps sin(w t + a0)", np.max(np.abs(P / (p_set * np.sin(w * t + a0))
+                                                                   - 1))))
+    ch0 = np.arccosh(p_set / pa)
+    t_end = (ch0 - np.arccosh(1 / 0.99)) / w
+    t, P = _euler(c0, v, p_set, 0.0, t_end, 2000)
+    rows.append(("b = 0 vent, P = Pa cosh(c0 - w t)", np.max(np.abs(P / (pa * np.cosh(ch0 - w * t))
+                                                                    - 1))))
+    for label, err in rows:
+        print(f"{label:40} {err:10.2e}")
+    # energy: a prescribed stroke eps 0.03 -> 0.20 in 0.1 s, pressure from the gas model
+    import dataclasses
+
+    from hpam_core import preset
+    from hpam_core.executors import SerialExecutor
+    from hpam_core.table import ForceTable
+
+    d = dataclasses.replace(preset("table1-a60"), t_mm=0.0, fiber_bending=False)
+    cv = MuscleCurves(ForceTable.build(d, n_p=4, n_eps=32, executor=SerialExecutor()))
+    for gas in (GasConfig(), GasConfig(polytropic_n=1.4, tube_volume_cm3=12.6)):
+        ch = ChamberModel(gas, cv)
+        h, dt, T = cv.h_max_m, 1e-5, 0.1
+        tt = np.arange(round(T / dt) + 1) * dt
+        eps = 0.03 + 0.17 * 0.5 * (1 - np.cos(np.pi * tt / T))
+        deps = 0.17 * 0.5 * np.pi / T * np.sin(np.pi * tt / T)
+        p, wm, wg = np.array([40.0]), 0.0, 0.0
+        for i in range(tt.size - 1):
+            p = p + ch.pressure_rate_kpa_s(p, np.array([50.0]), np.array([h * (1 - eps[i])]),
+                                           np.array([-h * deps[i]])) * dt
+            wm += float(cv.force_n(0.5 * (eps[i] + eps[i + 1]), p)[0]) * h * (eps[i + 1] - eps[i])
+            wg += p[0] * 1e3 * float((ch.volume_m3(eps[i + 1], p) - ch.volume_m3(eps[i], p))[0])
+        print(f"{'stroke: sum F h deps vs sum p dV, n = ' + f'{gas.polytropic_n:g}':40} "
+              f"{abs(wg / wm - 1):10.2e}   (W = {wm:.3f} J)")
+
+
 def main(quick: bool) -> None:
     cfg = WormConfig()
     curves = Worm.make_curves(get_table(cfg.design), cfg)
+    closed_forms()
     dur = 2.0 if quick else 4.0
     wave = TravellingWave()
     print(f"== Worm speed vs pneumatic parameters (default worm and gait, dt = {cfg.timestep_s:g}"

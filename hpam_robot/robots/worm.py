@@ -76,8 +76,11 @@ from .base import MuscleRobot, RobotConfig
 DEFAULT_TIMESTEP_S = 1e-4
 """Chosen from the timestep study in benchmarks/bench_worm.py: runs converge (advance within
 0.3 % of dt = 2.5e-5 s at a fixed constraint time constant), random and bang-bang commands stay
-stable up to 5e-4 s with the default valve, and 1e-4 s keeps the steepest muscle stiffness
-(|dF/dL| ~ 7e5 N/m at eps_floor, 50 kPa) near the explicit limit even with an ideal valve."""
+stable up to 5e-4 s with the default valve. The stability guard (:meth:`Worm.stability_elements`,
+benchmarks/bench_stability.py) accepts it for the default valve (up to 2.2e-4 s) and the gas
+model, and refuses it for an ideal valve (the steepest muscle stiffness, |dF/dL| ~ 7e5 N/m at
+eps_floor and 50 kPa, felt at once: 7 % off the converged speed at 1e-4 s; the guard asks for
+<= 2.4e-5 s)."""
 DEFAULT_LIMIT_TIMECONST_S = 2e-4
 """solref time constant of fiber limits, contacts and equalities (= 2 x DEFAULT_TIMESTEP_S)."""
 
