@@ -36,3 +36,27 @@ def test_targets_are_checked_without_writing_anything(tmp_path):
         with pytest.raises(ValueError, match=msg.replace("(", r"\(")):
             bad()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f.npz"]  # no probe left, no dirs made
+
+
+def test_stale_temporaries_of_dead_writers_are_removed_by_the_next_write(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from hpam_core.atomic import clean_stale_temporaries
+
+    # a pid that surely is gone: a child that has exited and been reaped
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True, check=True).stdout.strip()
+    stale = [tmp_path / f".t.npz.hpam{dead}.abc123.tmp", tmp_path / f".x.rrd.hpam{dead}.q_9.part"]
+    mine = tmp_path / f".t.npz.hpam{os.getpid()}.zzz.tmp"  # a live writer's: kept
+    old = tmp_path / ".t.npz.hpam1.old.part"  # pid 1 lives, but a day old: stale
+    user = tmp_path / ".notes.part"  # not ours: never touched
+    for p in [*stale, mine, old, user]:
+        p.write_bytes(b"x")
+    os.utime(old, (0, 0))
+    with atomic_write(tmp_path / "t.npz") as f:  # the first write into the directory cleans it
+        f.write(b"new")
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+        [mine.name, user.name, "t.npz"])
+    assert clean_stale_temporaries(tmp_path / "missing") == []

@@ -1,4 +1,5 @@
 import re
+import sys
 
 import pytest
 
@@ -122,6 +123,16 @@ def test_unwritable_outputs_fail_before_the_work_starts(tmp_path, capsys, no_lon
     npz_dir.mkdir()
     assert main(["table", "build", "--out", str(npz_dir)]) == 2
     assert "is a directory" in _one_line_error(capsys, "hpam table build: error: --out")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/proc is Linux's")
+def test_a_place_nobody_can_write_is_refused_up_front(capsys, no_long_work):
+    assert main(["solve", "--rrd", "/proc/hpam-test.rrd"]) == 2  # root cannot write there either
+    assert "cannot write in '/proc'" in _one_line_error(capsys, "hpam solve: error: --rrd")
+    assert main(["table", "build", "--out", "/proc/hpam-test.npz"]) == 2
+    assert "cannot write in" in _one_line_error(capsys, "hpam table build: error: --out")
+    assert main(["plot", "fig10", "--out", "/proc/hpam-figures"]) == 2
+    assert "cannot write in" in _one_line_error(capsys, "hpam plot: error: --out")
 
 
 def test_read_only_directory_is_refused_up_front(tmp_path, capsys, no_long_work):
