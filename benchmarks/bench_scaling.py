@@ -104,9 +104,8 @@ def section_n(full: bool) -> None:
               f"{kc:.2f} (best wall), {kcpu:.2f} (median CPU) (target <= 1.2; median wall over N = 10..500: {kall:.2f}); generic start + dense "
               f"k = {ko:.2f} (over the N it ran)")
         if not full:
-            print("(generic start at N = 500 skipped: --full runs it; issue 13 measured 8 s (max) "
-                  "and 88 s (eps = 0.1) before; on this code it hit the 200-iteration limit at "
-                  "max contraction, 515 s)")
+            print("(generic start at N = 500 skipped: --full runs it, minutes; issue 13 measured "
+                  "8 s (max) and 88 s (eps = 0.1) on the solver before it)")
         n241 = next(r for r in rows if r[0] == 241)
         if eps is None:
             print(f"N = 241 maximum contraction: {1e3 * n241[1]:.1f} ms median, "
