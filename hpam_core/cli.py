@@ -27,7 +27,8 @@ COMMANDS = (
 
 DESCRIPTION = (
     "Hyperboloidal pneumatic artificial muscles (h-PAM): solve one muscle, build and inspect "
-    "force tables, map the design space, draw the paper's figures, replay recordings. "
+    "force tables, map the design space and search it, draw the paper's figures, view the "
+    "robots, replay recordings. "
     "'hpam COMMAND --help' describes each command."
 )
 
