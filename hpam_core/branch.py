@@ -1,5 +1,5 @@
 """The branch from the relaxed state: the maximum contraction a muscle reaches from rest, and
-fixed-height solves that fall back instead of failing.
+fixed-height solves that fall back instead of failing (warm, cold, then pressure continuation).
 
 A muscle inflated from rest follows one branch of equilibria f*(h): near the relaxed state the
 pressure term dominates (F ~ p / sqrt(eps) > 0), so f* rises as h falls, until F first returns
@@ -37,6 +37,11 @@ EPS_CEILING = 0.99  # the continuation stops here (h -> 0)
 # The sign change of F is bracketed to this relative width in u (at most BISECTIONS halvings)
 # before the free-height solve from its F > 0 end.
 BRACKET_U_REL = 0.01
+# The last fallback of a fixed-height solve: pressure continuation from p x 10, x 100, ... up to
+# P_CONTINUATION_MAX_KPA, back down in steps of the same factor (halved in log p on failure).
+P_CONTINUATION_STEP = 10.0
+P_CONTINUATION_MAX_KPA = 1e5
+P_CONTINUATION_HALVINGS = 6
 BISECTIONS = 30
 
 
@@ -70,14 +75,51 @@ def extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) ->
 
 
 def solve_fixed(design: MuscleDesign, p_kpa: float, h_mm: float, x0: np.ndarray | None, *,
-                method: str = "newton", options: dict | None = None) -> SolveResult:
-    """A fixed-height solve from ``x0``, then cold if that fails. Returns the last attempt
-    (check ``success``)."""
+                method: str = "newton", options: dict | None = None,
+                by_pressure: bool = True) -> SolveResult:
+    """A fixed-height solve that tries harder before it fails: from ``x0``, then cold, then by
+    pressure continuation (:func:`solve_by_pressure`). Returns the last attempt (check
+    ``success``)."""
     if x0 is not None:
         res = solve(design, p_kpa, h_mm, method=method, x0=x0, options=options)
         if res.success:
             return res
-    return solve(design, p_kpa, h_mm, method=method, options=options)
+    res = solve(design, p_kpa, h_mm, method=method, options=options)
+    if res.success or not by_pressure:
+        return res
+    cont = solve_by_pressure(design, p_kpa, h_mm, method=method, options=options)
+    return cont if cont is not None else res
+
+
+def solve_by_pressure(design: MuscleDesign, p_kpa: float, h_mm: float, *,
+                      method: str = "newton", options: dict | None = None) -> SolveResult | None:
+    """The fixed-height equilibrium at ``p_kpa`` by pressure continuation: solved cold at
+    p_kpa x 10, x 100, ... (up to P_CONTINUATION_MAX_KPA; pressure dominates the rubber and the
+    bending there, and the problem is better conditioned), then carried back down to p_kpa with
+    warm starts, in steps of P_CONTINUATION_STEP (halved in log p when a step fails, at most
+    P_CONTINUATION_HALVINGS times). None if it does not get there."""
+    pp = p_kpa
+    r = None
+    while pp < P_CONTINUATION_MAX_KPA:
+        pp *= P_CONTINUATION_STEP
+        r = solve(design, pp, h_mm, method=method, options=options)
+        if r.success:
+            break
+    if r is None or not r.success:
+        return None
+    step = P_CONTINUATION_STEP
+    halvings = 0
+    while pp > p_kpa:
+        pn = max(pp / step, p_kpa)
+        rn = solve(design, pn, h_mm, method=method, x0=r.joints, options=options)
+        if rn.success:
+            pp, r = pn, rn
+            continue
+        halvings += 1
+        if halvings > P_CONTINUATION_HALVINGS:
+            return None
+        step = math.sqrt(step)
+    return r
 
 
 def no_contraction(design: MuscleDesign, p_kpa: float, nit: int = 0) -> SolveResult:
@@ -117,18 +159,18 @@ def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton
     f_rest = relaxed_objective(design, p_kpa)
     nit = 0
 
-    def at(u, prev):
+    def at(u, prev, by_pressure=False):
         nonlocal nit
         h = h_max * (1.0 - u * u)
         r = solve_fixed(design, p_kpa, h, extrapolate(prev, h, h_max), method=method,
-                        options=options)
+                        options=options, by_pressure=by_pressure)
         nit += r.nit
         return r if r.success else None
 
     # from EPS_RESOLVED up: u doubles (at most U_STEP a step), each solve warm-started from
     # the previous ones, until F <= 0
     u = math.sqrt(EPS_RESOLVED)
-    r = at(u, [])
+    r = at(u, [], by_pressure=True)  # the probe that decides NO_CONTRACTION
     while r is None and (u + U_STEP) ** 2 < EPS_CEILING:  # no start near rest: further up
         u = min(2.0 * u, u + U_STEP)
         r = at(u, [])
@@ -191,9 +233,11 @@ def max_contraction(
     f_rest = relaxed_objective(design, p_kpa)
     if x0 is not None:
         res = solve(design, p_kpa, method=method, options=options, x0=x0)
-        if on_rest_branch(res, f_rest):
+        if on_rest_branch(res, f_rest) and res.eps >= EPS_RESOLVED:
             return res
     res = solve(design, p_kpa, method=method, options=options)
     if on_rest_branch(res, f_rest):
+        if res.eps < EPS_RESOLVED:  # found, but below what the fixed heights resolve
+            return no_contraction(design, p_kpa, res.nit)
         return res
     return rest_branch_max(design, p_kpa, method=method, options=options)

@@ -11,6 +11,7 @@ from hpam_core.branch import (
     max_contraction,
     relaxed_objective,
     rest_branch_max,
+    solve_by_pressure,
 )
 from hpam_core.design import paper_design
 from hpam_core.energy import volume
@@ -90,3 +91,14 @@ def test_fuzz_failures_sweep_from_rest_with_nonnegative_force(design, p_kpa):
     # the force changes sign at eps_max, continuing from the maximum's shape
     beyond = solve(design, p_kpa, design.h_max_mm * (1.0 - 1.1 * s.eps_max), x0=m.joints)
     assert beyond.success and beyond.force_n < 0.0
+
+
+def test_pressure_continuation_decides_a_probe_newton_cannot_solve_cold():
+    # a short wide planar muscle (h/r = 0.2, alpha = 0), rubber only, 1e-6 kPa: no fixed-height
+    # solve converges cold; at 1e-5 kPa it does (F > 0), carried down to 1e-6 kPa F < 0
+    d = MuscleDesign(r_mm=10.0, h_max_mm=2.0, alpha_deg=0.0, t_mm=1.0, fiber_bending=False)
+    h = d.h_max_mm * (1.0 - EPS_RESOLVED)
+    r = solve_by_pressure(d, 1e-6, h)
+    assert r is not None and r.success and r.p_kpa == pytest.approx(1e-6) and r.force_n < 0.0
+    m = max_contraction(d, 1e-6)
+    assert m.success and m.status == Status.NO_CONTRACTION and m.eps == 0.0
