@@ -61,7 +61,8 @@ def add_parser(sub) -> None:
     i.add_argument("file", help="map .parquet")
     i.set_defaults(func=run_info)
 
-    pl = msub.add_parser("plot", help="contour maps over (h/r, alpha) and the Pareto front")
+    pl = msub.add_parser("plot", help="contour maps over (h/r, alpha) of eps_max, expansion and F "
+                         "(Figs. 10-12 over the plane, per t), and the Pareto front")
     pl.add_argument("file", help="map .parquet")
     pl.add_argument("--out", default="figures", help="output directory (default: ./figures)")
     pl.add_argument("--p-kpa", type=float, required=True, help="pressure of the pictures (kPa)")
@@ -150,6 +151,7 @@ def run_plot(args: argparse.Namespace) -> int:
     try:
         paths = [
             plot_plane(m, out / f"map-eps_max-{tag}.png", "eps_max", p_kpa=args.p_kpa),
+            plot_plane(m, out / f"map-expansion-{tag}.png", "expansion", p_kpa=args.p_kpa),
             plot_plane(m, out / f"map-force-{tag}-eps{eps:g}.png", "force_n", p_kpa=args.p_kpa,
                        eps=eps),
             plot_pareto(m, out / f"map-pareto-{tag}-eps{eps:g}.png", p_kpa=args.p_kpa, eps=eps,

@@ -235,7 +235,7 @@ def test_map_cli_build_info_plot(tmp_path, capsys):
     assert "spec key" in capsys.readouterr().out
     assert main(["map", "plot", str(out), "--p-kpa", "50", "--out", str(tmp_path / "f"),
                  "--h-max-limit-mm", "40"]) == 0
-    assert len(list((tmp_path / "f").glob("*.png"))) == 3
+    assert len(list((tmp_path / "f").glob("*.png"))) == 4
     assert main(["map", "build", "--out", str(tmp_path / "s.parquet"), "--sample", "3",
                  "--alpha-deg", "0:150", "--n-fibers", "30:90", "--n-joints", "10", "--p-kpa",
                  "50", "--eps", "0.05", "--engine", "serial", "--no-cache", "--no-progress"]) == 0
