@@ -232,13 +232,20 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
     return spec
 
 
+def model_spec(config: ArmConfig = ArmConfig(), *, table: ForceLookup | None = None,
+               valve_tau_s: float = 0.05) -> mujoco.MjSpec:
+    """The arm's MjSpec with its in-engine muscles (:meth:`Arm.engine_spec`): what
+    ``models/arm.xml`` holds. ``table``: default ``config.force_lookup()``."""
+    curves = arm_curves(table if table is not None else config.force_lookup(), config)
+    return Arm.engine_spec(config, curves, valve_tau_s)
+
+
 def write_mjcf(config: ArmConfig = ArmConfig(), path: str | Path | None = None, *,
                table: ForceLookup | None = None, valve_tau_s: float = 0.05) -> Path:
-    """Write the arm's MJCF with its in-engine muscles (:meth:`Arm.engine_spec`; default path
-    ``models/arm.xml``). It loads with ``mujoco.MjModel.from_xml_path`` once ``hpam_robot`` is
-    imported; the curves are inside the file. ``table``: default ``config.force_lookup()``."""
-    curves = arm_curves(table if table is not None else config.force_lookup(), config)
-    return write_spec(Arm.engine_spec(config, curves, valve_tau_s),
+    """Write :func:`model_spec` as MJCF (default path ``models/arm.xml``). It loads with
+    ``mujoco.MjModel.from_xml_path`` once ``hpam_robot`` is imported (which registers the
+    plugin); the curves are inside the file."""
+    return write_spec(model_spec(config, table=table, valve_tau_s=valve_tau_s),
                       path if path is not None else MODELS_DIR / "arm.xml")
 
 
@@ -367,6 +374,7 @@ __all__ = [
     "ArmConfig",
     "arm_curves",
     "build_spec",
+    "model_spec",
     "muscle_angles",
     "muscle_name",
     "write_mjcf",

@@ -5,34 +5,35 @@ never imports hpam_robot).
 ``hpam view MODEL``: open a robot model in MuJoCo's interactive viewer with working muscles
 (the in-engine actuator; the muscles' controls are pressure commands in kPa, their activations
 the chamber pressures). MODEL is an MJCF file or the name of a shipped model, ``worm`` or
-``arm`` (``models/`` of a source checkout, ``<prefix>/share/hpam/models`` of an installed wheel).
+``arm``: ``models/<name>.xml`` of a source checkout, or, where the package is installed without
+its checkout, the same model built from the robot's builder (``model_spec``: what the shipped file
+holds, so nothing is installed outside the package and ``--user``/``--prefix`` installs work).
 """
 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 SHIPPED_MODELS = ("worm", "arm")
 
 
 def shipped_models_dir() -> Path | None:
-    """``models/`` of a source checkout (next to the package) or ``<prefix>/share/hpam/models``."""
-    here = Path(__file__).resolve().parents[1]
-    for cand in (here.parent / "models", Path(sys.prefix) / "share" / "hpam" / "models"):
-        if (cand / "worm.xml").is_file():
-            return cand
-    return None
+    """``models/`` of a source checkout (next to the package), or None when installed."""
+    cand = Path(__file__).resolve().parents[2] / "models"
+    return cand if (cand / "worm.xml").is_file() else None
 
 
-def model_path(model: str) -> Path:
-    """The MJCF file of ``model`` (a path, or a shipped model's name); ValueError if none."""
-    if model in SHIPPED_MODELS and not Path(model).exists():
+def _is_shipped_name(model: str) -> bool:
+    return model in SHIPPED_MODELS and not Path(model).exists()
+
+
+def model_path(model: str) -> Path | None:
+    """The MJCF file of ``model`` (a path, or a shipped model's name); None for a shipped model
+    outside a source checkout (it is built instead); ValueError if there is no such model."""
+    if _is_shipped_name(model):
         root = shipped_models_dir()
-        if root is None:
-            raise ValueError(f"the shipped models ({', '.join(SHIPPED_MODELS)}) are not installed")
-        return root / f"{model}.xml"
+        return None if root is None else root / f"{model}.xml"
     path = Path(model)
     if not path.is_file():
         raise ValueError(f"model {model!r} is neither an MJCF file nor one of {SHIPPED_MODELS}")
@@ -48,6 +49,11 @@ def load_model(model: str):
     load()  # registers the hpam.muscle plugin
 
     path = model_path(model)
+    if path is None:  # a shipped model, installed without the checkout's models/
+        from importlib import import_module
+
+        builder = import_module(f"{__package__}.{model}")
+        return Path(f"<built {model} model>"), builder.model_spec().compile()
     try:
         return path, mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:

@@ -376,14 +376,20 @@ def _prm(*vals) -> list[float]:
     return p
 
 
+def model_spec(config: WormConfig = WormConfig(), *, table: ForceLookup | None = None,
+               valve_tau_s: float = 0.05) -> mujoco.MjSpec:
+    """The worm's MjSpec with its in-engine muscles (:meth:`Worm.engine_spec`): what
+    ``models/worm.xml`` holds. ``table``: default ``config.force_lookup()``."""
+    curves = worm_curves(table if table is not None else config.force_lookup(), config)
+    return Worm.engine_spec(config, curves, valve_tau_s)
+
+
 def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None, *,
                table: ForceLookup | None = None, valve_tau_s: float = 0.05) -> Path:
-    """Write the worm's MJCF with its in-engine muscles and pads (:meth:`Worm.engine_spec`;
-    default path ``models/worm.xml``). It loads with ``mujoco.MjModel.from_xml_path`` once
-    ``hpam_robot`` is imported (which registers the plugin); the curves are inside the file.
-    ``table``: default ``config.force_lookup()``."""
-    curves = worm_curves(table if table is not None else config.force_lookup(), config)
-    return write_spec(Worm.engine_spec(config, curves, valve_tau_s),
+    """Write :func:`model_spec` as MJCF (default path ``models/worm.xml``). It loads with
+    ``mujoco.MjModel.from_xml_path`` once ``hpam_robot`` is imported (which registers the
+    plugin); the curves are inside the file."""
+    return write_spec(model_spec(config, table=table, valve_tau_s=valve_tau_s),
                       path if path is not None else MODELS_DIR / "worm.xml")
 
 
@@ -517,6 +523,7 @@ __all__ = [
     "Worm",
     "WormConfig",
     "build_spec",
+    "model_spec",
     "pad_angles",
     "pad_target_curve",
     "wall_force_n",

@@ -1,4 +1,4 @@
-"""A wheel of the package ships the built plugin library (inside the package) and the models."""
+"""A wheel of the package ships the built plugin library inside the package, nothing outside it."""
 
 import subprocess
 import sys
@@ -18,5 +18,6 @@ def test_wheel_holds_the_plugin_and_the_models(tmp_path):
     names = zipfile.ZipFile(whl).namelist()
     assert any(n.startswith("hpam_robot/actuation/_hpam_muscle") and n.endswith(".so")
                for n in names)
-    for model in ("worm", "arm"):
-        assert any(n.endswith(f"data/share/hpam/models/{model}.xml") for n in names)
+    # nothing outside the package (a --user or --prefix install finds all it needs): the
+    # shipped models are built from their builders where the checkout's models/ is absent
+    assert not any(".data/" in n for n in names)

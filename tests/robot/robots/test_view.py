@@ -1,5 +1,6 @@
 """``hpam view``: an hpam_robot command reached through the hpam.commands entry point."""
 
+import numpy as np
 import pytest
 
 from hpam_core.cli import main
@@ -22,3 +23,22 @@ def test_view_refuses_a_missing_model(capsys):
     assert "neither an MJCF file" in capsys.readouterr().err
     with pytest.raises(ValueError, match="neither"):
         model_path("snake")
+
+
+def test_an_installed_package_builds_the_shipped_model_like_the_file(monkeypatch):
+    """Without the checkout's models/, ``worm``/``arm`` are built: the same model as the file."""
+    import mujoco
+
+    from hpam_robot.robots import view
+
+    for name in ("worm", "arm"):
+        m_file = mujoco.MjModel.from_xml_path(str(shipped_models_dir() / f"{name}.xml"))
+        monkeypatch.setattr(view, "shipped_models_dir", lambda: None)
+        assert model_path(name) is None
+        _, m_built = view.load_model(name)
+        monkeypatch.undo()
+        for field in ("nq", "nu", "na", "ntendon", "nnumericdata"):
+            assert getattr(m_built, field) == getattr(m_file, field), field
+        np.testing.assert_array_equal(m_built.numeric_data, m_file.numeric_data)
+        # MJCF keeps 6 significant digits of positions (the curves are written in full)
+        np.testing.assert_allclose(m_built.body_pos, m_file.body_pos, rtol=1e-5, atol=1e-9)
