@@ -3,7 +3,9 @@
 ``import hpam_robot`` registers them (:func:`register_envs`, idempotent):
 
 - ``hpam/Worm-v0``: :class:`hpam_robot.envs.worm_v0.WormEnv`, a peristaltic worm in a pipe;
-- ``hpam/Arm-v0``: :class:`hpam_robot.envs.arm_v0.ArmEnv`, a reaching arm of h-PAM stages.
+- ``hpam/Arm-v1``: :class:`hpam_robot.envs.arm_v1.ArmEnv`, a reaching arm of h-PAM stages (soft
+  when vented);
+- ``hpam/Arm-v0``: the same env with the v0 arm (a preload that makes the vented arm rigid).
 
     import gymnasium, hpam_robot
     env = gymnasium.make("hpam/Worm-v0", n_segments=4, control_period_s=0.01,
@@ -26,15 +28,18 @@ from __future__ import annotations
 ENV_IDS = {
     "hpam/Worm-v0": "hpam_robot.envs.worm_v0:WormEnv",
     "hpam/Arm-v0": "hpam_robot.envs.arm_v0:ArmEnv",
+    "hpam/Arm-v1": "hpam_robot.envs.arm_v1:ArmEnv",
 }
 VECTOR_ENTRY_POINTS = {
     "hpam/Worm-v0": "hpam_robot.envs.vector:WormVectorEnv",
     "hpam/Arm-v0": "hpam_robot.envs.vector:ArmVectorEnv",
+    "hpam/Arm-v1": "hpam_robot.envs.vector:ArmV1VectorEnv",
 }
 
 MAX_EPISODE_STEPS = {
     "hpam/Worm-v0": 500,  # 10 s of simulated time at the default control period, 0.02 s
     "hpam/Arm-v0": 100,  # 2 s at 0.02 s
+    "hpam/Arm-v1": 100,
 }
 """The registered time limits in env steps: Gymnasium's ``TimeLimit`` truncates an episode after
 this many steps (``spec.max_episode_steps``); ``gymnasium.make(id, max_episode_steps=n)`` or

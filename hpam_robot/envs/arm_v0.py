@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from ..actuation.bank import CurveResolution
 from ..actuation.pneumatics import GasConfig
-from ..robots.arm import Arm, ArmConfig
+from ..robots.arm import ARM_V0_CHANGES, Arm, ArmConfig
 from . import _common
 from .base import MuscleEnv
 
@@ -166,10 +166,16 @@ class ArmEnv(MuscleEnv):
 
     ## Version History
 
-    - v0: initial version.
+    - v0: initial version. Its arm keeps the v0 defaults :data:`~hpam_robot.robots.arm.ARM_V0_CHANGES`
+      (a 10 N axial preload, 0.5 N m/rad hinges: rigid when vented) unless ``arm_config`` is
+      given.
+    - v1 (``hpam/Arm-v1``, :mod:`hpam_robot.envs.arm_v1`): today's :class:`ArmConfig` defaults
+      (no preload, hinges from the vented muscles' own stiffness: soft when vented).
     """
 
     robot_class = Arm
+    default_config_changes: ClassVar[dict] = ARM_V0_CHANGES
+    """ArmConfig fields this version sets when ``arm_config`` is None."""
     config_arg = "arm_config"
     default_control_period_s = DEFAULT_CONTROL_PERIOD_S
     reset_option_keys = ("target_m",)
@@ -205,6 +211,8 @@ class ArmEnv(MuscleEnv):
             changes["n_segments"] = _common.check_int("n_segments", n_segments, 1, 16)
         if timestep_s is not None:
             changes["timestep_s"] = timestep_s
+        if arm_config is None:
+            arm_config = ArmConfig().with_(**self.default_config_changes)
         super().__init__(
             design=design, config=arm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,

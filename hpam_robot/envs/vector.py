@@ -35,6 +35,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .arm_v0 import ArmEnv
+from .arm_v1 import ArmEnv as ArmEnvV1
 from .base import MuscleEnv
 from .worm_v0 import WormEnv
 
@@ -202,4 +203,10 @@ class ArmVectorEnv(MuscleVectorEnv):
     env_class = ArmEnv
 
 
-__all__ = ["ArmVectorEnv", "MuscleVectorEnv", "WormVectorEnv"]
+class ArmV1VectorEnv(MuscleVectorEnv):
+    """``hpam/Arm-v1`` as a native vector env (:class:`~hpam_robot.envs.arm_v1.ArmEnv`)."""
+
+    env_class = ArmEnvV1
+
+
+__all__ = ["ArmV1VectorEnv", "ArmVectorEnv", "MuscleVectorEnv", "WormVectorEnv"]

@@ -25,17 +25,37 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
 
   * the axial return spring ``axial_stiffness_n_per_m`` with ``axial_preload_n`` at the relaxed
     length (the muscles only pull; this re-extends the segment), damped by
-    ``axial_damping_ns_per_m``;
-  * the bending stiffness ``bending_stiffness_nm_per_rad`` of each hinge. It stands for the
-    bending stiffness of the three unpressurised muscles about the segment's neutral axis. The
-    paper's Fig. 18 shows braided straight-fiber muscles bend easily when unpressurised, so the
-    default is small: a bend is set by the balance of the three muscle forces (and the tendon
-    limits of slack muscles), not by this spring. Damping ``bending_damping_nms_per_rad``.
+    ``axial_damping_ns_per_m``. The default preload is 0: a preload holds every vented muscle
+    taut at its fiber limit, and a taut segment is rigid until a bending moment of about
+    preload x ``muscle_offset_m`` / 2 slackens its concave side (with 10 N, the v0 default, a
+    1 N lateral tip force moved the vented tip by 0.001 mm);
+  * the bending stiffness ``bending_stiffness_nm_per_rad`` of each hinge: the three vented
+    muscles' own bending stiffness, derived from their fibers and rubber by
+    :func:`hpam_core.vented.vented_stiffness` (3 x 5.1 N mm/rad for Table 1: the rubber tube as a
+    thin-walled beam plus the fibers bent one by one) unless set. Damping
+    ``bending_damping_nms_per_rad``.
+
+  Stiffness of a segment against a bend (what a tip force meets; ``Arm.tip_deflection`` and
+  ``benchmarks/bench_arm_stiffness.py`` measure it):
+
+  * vented: the muscles carry no force (F(eps, 0) = 0) and cannot be stretched past h_max, so the
+    segment pivots about its convex-side muscles and shortens; the axial spring resists that
+    shortening, which gives a bending stiffness of about k_axial (c muscle_offset)^2 with c in
+    [1/2, 1] by direction, plus the hinge springs. The arm's own weight below a segment keeps
+    its muscles taut up to a bending moment of about weight x c muscle_offset (a few hundredths
+    of N m): below it the vented arm is held straight by its weight, above it is soft;
+  * pressurised: each muscle is a spring k = |dF/deps| / h_max of its force table's slope at its
+    contraction, and three of them at 120 deg about the axis give an isotropic bending stiffness
+    1.5 k muscle_offset^2 (plus the hinges). The muscles are lines between the plates: a
+    pressurised muscle's own bending stiffness (about k r^2 / 2 per muscle, r its end radius) is
+    not modelled, so the pressurised arm is somewhat softer here than a real one would be.
 
   When all three muscles of a segment carry the same pressure, their forces balance about the
   axis and the segment only shortens (to where 3 F(eps, p) equals the axial spring plus the weight
   below). With unequal pressures the stronger muscle wins and the segment bends towards it.
-- The tip site ``tip`` is at the centre of the tip plate's outer face.
+- The tip site ``tip`` is at the centre of the tip plate's outer face; the massless body
+  ``tip_load`` (welded to the tip plate, its origin on the tip site) carries the tip load
+  (``Arm.apply_tip_force``, ``Arm.apply_payload``) in ``data.xfrc_applied``.
 - Nothing collides (the muscles may visually overlap at large bends).
 
 Units: SI (m, kg, s, N, rad); muscle designs in mm (hpam_core); pressures in kPa.
@@ -51,6 +71,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from hpam_core.vented import vented_stiffness
+
+from .. import units
 from .._validate import check_range as _check
 from ..actuation.bank import CurveResolution, ForceLookup, MuscleCurves
 from ._spec import SOLIMP, new_spec, write_spec
@@ -63,6 +86,11 @@ MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
 N_PER_SEGMENT = 3
 """Muscles per segment."""
+
+ARM_V0_CHANGES = {"axial_preload_n": 10.0, "bending_stiffness_nm_per_rad": 0.5}
+"""The ArmConfig fields whose defaults changed after ``hpam/Arm-v0`` (which keeps them): a 10 N
+preload held every vented muscle taut (a rigid vented arm) and the hinges had an assumed
+0.5 N m/rad."""
 
 
 @dataclass(frozen=True)
@@ -79,10 +107,13 @@ class ArmConfig(RobotConfig):
     plate_mass_kg                mass of a plate with half of the adjoining muscles, in (0, 10]
     axial_stiffness_n_per_m      return spring of a segment along its axis, in [0, 1e6]
     axial_preload_n              return-spring force at the relaxed length, in [0, 1e4]
+                                 (default 0: a preload makes the vented arm rigid, see the
+                                 module docstring; Arm-v0 keeps its 10 N: :data:`ARM_V0_CHANGES`)
     axial_damping_ns_per_m       axial damping of a segment, in [0, 1e4]
-    bending_stiffness_nm_per_rad unpressurised bending stiffness of a segment about each of its
-                                 two bending axes (stands for the muscles' own bending stiffness,
-                                 small: Fig. 18 of the paper), in [0, 1e4]
+    bending_stiffness_nm_per_rad bending stiffness of a segment about each of its two bending
+                                 axes (the three vented muscles' own), in [0, 1e4]; None
+                                 (default): derived from the muscle design
+                                 (:attr:`hinge_stiffness_nm_per_rad`)
     bending_damping_nms_per_rad  bending damping of a segment, in [0, 100]
     timestep_s                   physics timestep, in (0, 0.01]
     limit_timeconst_s            solref time constant of the tendon limits; 0 means 2 * timestep
@@ -96,9 +127,9 @@ class ArmConfig(RobotConfig):
     plate_thickness_m: float = 0.005
     plate_mass_kg: float = 0.040
     axial_stiffness_n_per_m: float = 20_000.0
-    axial_preload_n: float = 10.0
+    axial_preload_n: float = 0.0
     axial_damping_ns_per_m: float = 40.0
-    bending_stiffness_nm_per_rad: float = 0.5
+    bending_stiffness_nm_per_rad: float | None = None
     bending_damping_nms_per_rad: float = 0.2
     timestep_s: float = ARM_TIMESTEP_S
 
@@ -113,7 +144,8 @@ class ArmConfig(RobotConfig):
         _check("axial_stiffness_n_per_m", self.axial_stiffness_n_per_m, 0.0, 1e6)
         _check("axial_preload_n", self.axial_preload_n, 0.0, 1e4)
         _check("axial_damping_ns_per_m", self.axial_damping_ns_per_m, 0.0, 1e4)
-        _check("bending_stiffness_nm_per_rad", self.bending_stiffness_nm_per_rad, 0.0, 1e4)
+        if self.bending_stiffness_nm_per_rad is not None:
+            _check("bending_stiffness_nm_per_rad", self.bending_stiffness_nm_per_rad, 0.0, 1e4)
         _check("bending_damping_nms_per_rad", self.bending_damping_nms_per_rad, 0.0, 100.0)
 
     # ---- derived (SI) ------------------------------------------------------------------------
@@ -121,6 +153,19 @@ class ArmConfig(RobotConfig):
     def n_muscles(self) -> int:
         """3 n_segments."""
         return N_PER_SEGMENT * self.n_segments
+
+    @property
+    def hinge_stiffness_nm_per_rad(self) -> float:
+        """Bending stiffness of each hinge (N m/rad): ``bending_stiffness_nm_per_rad``, or when
+        None the three vented muscles' own (:func:`hpam_core.vented.vented_stiffness`, rubber
+        and fibers; 0 for a force lookup without a MuscleDesign)."""
+        if self.bending_stiffness_nm_per_rad is not None:
+            return float(self.bending_stiffness_nm_per_rad)
+        d = self.muscle_design
+        if d is None:
+            return 0.0
+        # N mm/rad -> N m/rad is the mm -> m factor
+        return N_PER_SEGMENT * units.mm_to_m(vented_stiffness(d).bending_nmm_per_rad)
 
     @property
     def pitch_m(self) -> float:
@@ -199,7 +244,7 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
             for ax, name in (([1, 0, 0], "rx"), ([0, 1, 0], "ry")):
                 jh = plate.add_joint(name=f"seg{s}_{name}", type=mujoco.mjtJoint.mjJNT_HINGE,
                                      axis=ax, pos=[0, 0, -0.5 * c.pitch_m])
-                _set_scalar_or_list(jh, "stiffness", c.bending_stiffness_nm_per_rad)
+                _set_scalar_or_list(jh, "stiffness", c.hinge_stiffness_nm_per_rad)
                 _set_scalar_or_list(jh, "damping", c.bending_damping_nms_per_rad)
         plate.add_geom(name=f"plate{k}", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                        size=[R, 0.5 * t, 0], mass=c.plate_mass_kg, contype=0, conaffinity=0,
@@ -212,6 +257,7 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
         if k == n:
             plate.add_site(name="tip", pos=[0, 0, 0.5 * t], size=[0.004, 0, 0],
                            rgba=[1, 0.1, 0.1, 1])
+            plate.add_body(name="tip_load", pos=[0, 0, 0.5 * t])  # massless: the tip load
         parent = plate
     for k in range(n):
         for i in range(N_PER_SEGMENT):
@@ -249,6 +295,72 @@ def write_mjcf(config: ArmConfig = ArmConfig(), path: str | Path | None = None, 
                       path if path is not None else MODELS_DIR / "arm.xml")
 
 
+MAX_TIP_FORCE_N = 1e3
+"""Largest tip-force component accepted (N)."""
+
+SETTLE_MAX_S = 5.0
+"""Default longest settle (s) of :meth:`Arm.settle_static`."""
+
+SETTLE_QVEL_TOL = 1e-6
+"""Default rest criterion (m/s or rad/s): every joint speed below it. At the default arm's
+post-yield vented stiffness the remaining motion moves the tip by far less than 1 um."""
+
+SETTLE_WINDOW_S = 0.02
+"""Settle check interval (s)."""
+
+P_TOL_KPA = 1e-6
+"""Chamber pressures within this of their commands (kPa) count as settled."""
+
+
+@dataclass(frozen=True)
+class StaticSettle:
+    """The end of :meth:`Arm.settle_static`: ``converged`` (at rest), ``settle_s`` (s run),
+    ``qvel_max`` (largest joint speed at the end, m/s or rad/s), ``tip_m`` (tip position, (3,) m)."""
+
+    converged: bool
+    settle_s: float
+    qvel_max: float
+    tip_m: NDArray
+
+
+@dataclass(frozen=True)
+class TipDeflection:
+    """A static tip deflection (:meth:`Arm.tip_deflection`), world frame, SI.
+
+    force_n       (3,) N, the tip load
+    p_kpa         (n_muscles,) kPa, the commanded (= chamber) pressures
+    tip_free_m    (3,) m, the settled tip without the load
+    tip_loaded_m  (3,) m, the settled tip with it
+    converged     both settles reached rest; ``message`` says otherwise
+    settle_s      simulated seconds of both settles
+    """
+
+    force_n: NDArray
+    p_kpa: NDArray
+    tip_free_m: NDArray
+    tip_loaded_m: NDArray
+    converged: bool
+    message: str
+    settle_s: float
+
+    @property
+    def deflection_m(self) -> NDArray:
+        """Tip displacement caused by the load (m), (3,)."""
+        return self.tip_loaded_m - self.tip_free_m
+
+    @property
+    def along_force_m(self) -> float:
+        """Deflection along the load's direction (m); 0 without a load."""
+        f = float(np.linalg.norm(self.force_n))
+        return 0.0 if f == 0.0 else float(self.deflection_m @ self.force_n) / f
+
+    @property
+    def stiffness_n_per_m(self) -> float:
+        """Secant tip stiffness |F| / deflection along F (N/m); inf if it did not move."""
+        d = self.along_force_m
+        return math.inf if d <= 0.0 else float(np.linalg.norm(self.force_n)) / d
+
+
 def _quat_to_mat(q: NDArray) -> NDArray:
     out = np.empty(9)
     mujoco.mju_quat2Mat(out, q)
@@ -279,6 +391,7 @@ class Arm(MuscleRobot):
         m, n = self.model, self.config.n_segments
         self.plate_body_ids = np.array([m.body(f"plate{k}").id for k in range(n + 1)])
         self.tip_site_id = m.site("tip").id
+        self.tip_load_body_id = m.body("tip_load").id
         self.joint_qpos_adr = np.array(
             [[m.joint(f"seg{k}_{j}").qposadr[0] for j in ("z", "rx", "ry")] for k in range(n)]
         )
@@ -315,6 +428,82 @@ class Arm(MuscleRobot):
         self.set_pressures(p_kpa)
         self.step(max(1, round(duration_s / self.model.opt.timestep)))
         return self.tip_pos()
+
+    # ---- tip loads and static deflection -----------------------------------------------------
+    def apply_tip_force(self, f_n) -> None:
+        """Hold a force ``f_n`` (N; (3,), world frame, or a scalar along world +x) at the tip site
+        from now on (``apply_tip_force(0)`` removes it); it acts through ``data.xfrc_applied`` of
+        the massless ``tip_load`` body, whose origin is the tip site, so it has no lever about
+        the tip whatever the tip plate's orientation."""
+        f = np.asarray(f_n, dtype=float)
+        if f.shape == ():
+            f = np.array([float(f), 0.0, 0.0])
+        if f.shape != (3,) or not np.all(np.isfinite(f)) or np.any(np.abs(f) > MAX_TIP_FORCE_N):
+            raise ValueError(f"f_n must be a finite (3,) force in N or a scalar, each component "
+                             f"in [-{MAX_TIP_FORCE_N:g}, {MAX_TIP_FORCE_N:g}] N, got {f_n!r}")
+        self.data.xfrc_applied[self.tip_load_body_id] = 0.0
+        self.data.xfrc_applied[self.tip_load_body_id, :3] = f
+
+    def apply_payload(self, mass_kg: float) -> None:
+        """Hang a payload of ``mass_kg`` (kg, in [0, 10]) at the tip: its weight ``mass_kg *
+        gravity`` as a tip force (:meth:`apply_tip_force`; replaces any tip force). Its inertia
+        is not added: settled states are exact, transients are those of the bare arm."""
+        _check("mass_kg", mass_kg, 0.0, 10.0)
+        self.apply_tip_force(float(mass_kg) * np.asarray(self.model.opt.gravity, dtype=float))
+
+    def tip_force_n(self) -> NDArray:
+        """The tip force held by :meth:`apply_tip_force` (N), (3,), world frame."""
+        return self.data.xfrc_applied[self.tip_load_body_id, :3].copy()
+
+    def settle_static(self, *, max_s: float = SETTLE_MAX_S, qvel_tol: float = SETTLE_QVEL_TOL,
+                      window_s: float = SETTLE_WINDOW_S) -> StaticSettle:
+        """Run the arm (commands and loads as they are) until it is at rest: every joint speed
+        below ``qvel_tol`` (m/s or rad/s) and the chamber pressures within ``P_TOL_KPA`` of their
+        commands at the end of a ``window_s`` window, or ``max_s`` seconds have passed (then
+        ``converged`` is False). Returns a :class:`StaticSettle`."""
+        _check("max_s", max_s, 0.0, 1e3, lo_open=True)
+        _check("qvel_tol", qvel_tol, 0.0, 1.0, lo_open=True)
+        _check("window_s", window_s, 0.0, max_s, lo_open=True)
+        n_win = max(1, round(window_s / self.model.opt.timestep))
+        t0 = self.time_s
+        while True:
+            self.step(n_win)
+            speed = float(np.max(np.abs(self.data.qvel)))
+            dp = float(np.max(np.abs(self.bank.pressure_kpa - self.bank.command_kpa))) \
+                if self.gas is None else 0.0
+            done = speed < qvel_tol and dp < P_TOL_KPA
+            if done or self.time_s - t0 >= max_s:
+                return StaticSettle(converged=done, settle_s=self.time_s - t0,
+                                    qvel_max=speed, tip_m=self.tip_pos())
+
+    def tip_deflection(self, f_n=None, *, mass_kg: float | None = None, p_kpa=0.0,
+                       max_s: float = SETTLE_MAX_S,
+                       qvel_tol: float = SETTLE_QVEL_TOL) -> TipDeflection:
+        """Static tip deflection under a tip force ``f_n`` (N, see :meth:`apply_tip_force`) or a
+        payload ``mass_kg`` (kg, :meth:`apply_payload`) at pressures ``p_kpa`` (kPa, any shape
+        :meth:`set_pressures` takes).
+
+        The arm is reset to rest at ``p_kpa`` (chambers at their commands), settled unloaded
+        (:meth:`settle_static`), loaded, and settled again; the arm is left loaded and at rest.
+        ``converged`` is False (and ``message`` says which stage) if either settle ran out of
+        ``max_s`` seconds.
+        """
+        if (f_n is None) == (mass_kg is None):
+            raise ValueError("give exactly one of f_n (N) and mass_kg (kg)")
+        self.reset(pressure_kpa=p_kpa)
+        self.apply_tip_force(0.0)
+        free = self.settle_static(max_s=max_s, qvel_tol=qvel_tol)
+        if f_n is not None:
+            self.apply_tip_force(f_n)
+        else:
+            self.apply_payload(mass_kg)
+        loaded = self.settle_static(max_s=max_s, qvel_tol=qvel_tol)
+        msg = "settled" if free.converged and loaded.converged else \
+            f"not at rest after {max_s:g} s ({'unloaded' if not free.converged else 'loaded'})"
+        return TipDeflection(force_n=self.tip_force_n(), p_kpa=self.bank.command_kpa.copy(),
+                             tip_free_m=free.tip_m, tip_loaded_m=loaded.tip_m,
+                             converged=free.converged and loaded.converged, message=msg,
+                             settle_s=free.settle_s + loaded.settle_s)
 
     # ---- readouts (copies; fresh arrays every call) ---------------------------------------------
     def tip_pos(self) -> NDArray:
@@ -369,9 +558,12 @@ class Arm(MuscleRobot):
 
 __all__ = [
     "ARM_TIMESTEP_S",
+    "ARM_V0_CHANGES",
     "N_PER_SEGMENT",
     "Arm",
     "ArmConfig",
+    "StaticSettle",
+    "TipDeflection",
     "arm_curves",
     "build_spec",
     "model_spec",

@@ -37,7 +37,8 @@ def test_bad_pressure_shape_and_range(arm):
 
 def test_mjcf_sizes_and_relaxed_length(tmp_path):
     m = mujoco.MjModel.from_xml_path(str(write_mjcf(ArmConfig(n_segments=3), tmp_path / "a.xml")))
-    assert (m.nq, m.nv, m.nu, m.ntendon, m.nsite, m.nbody) == (9, 9, 9, 9, 19, 5)
+    # bodies: world, 4 plates, the massless tip_load
+    assert (m.nq, m.nv, m.nu, m.ntendon, m.nsite, m.nbody) == (9, 9, 9, 9, 19, 6)
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     # relaxed: every muscle at exactly h_max (50 mm in the design -> 0.05 m in MuJoCo)
