@@ -64,7 +64,9 @@
               <site name="plate4_in1" pos="-0.02 0.034641 -0.0025"/>
               <site name="plate4_in2" pos="-0.02 -0.034641 -0.0025"/>
               <site name="tip" size="0.004" pos="0 0 0.0025" rgba="1 0.1 0.1 1"/>
-              <body name="tip_load" pos="0 0 0.0025"/>
+              <body name="tip_load" pos="0 0 0.0025">
+                <inertial pos="0 0 0" mass="0" diaginertia="0 0 0"/>
+              </body>
             </body>
           </body>
         </body>

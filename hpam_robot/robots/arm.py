@@ -50,6 +50,11 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
     pressurised muscle's own bending stiffness (about k r^2 / 2 per muscle, r its end radius) is
     not modelled, so the pressurised arm is somewhat softer here than a real one would be.
 
+  So the vented arm is softer than the pressurised one at 50 kPa in every direction (about 6 times
+  towards a muscle, +x; 1.2 to 1.7 times away from one, -x), but a lightly pressurised arm bends
+  about its centre line, which leaves the axial spring alone: away from a muscle it is softer
+  than the vented arm up to 25 kPa (5 N) or 45 kPa (1 N).
+
   When all three muscles of a segment carry the same pressure, their forces balance about the
   axis and the segment only shortens (to where 3 F(eps, p) equals the axial spring plus the weight
   below). With unequal pressures the stronger muscle wins and the segment bends towards it.
@@ -257,7 +262,10 @@ def build_spec(config: ArmConfig = ArmConfig()) -> mujoco.MjSpec:
         if k == n:
             plate.add_site(name="tip", pos=[0, 0, 0.5 * t], size=[0.004, 0, 0],
                            rgba=[1, 0.1, 0.1, 1])
-            plate.add_body(name="tip_load", pos=[0, 0, 0.5 * t])  # massless: the tip load
+            # massless, its inertial frame on its origin (the tip site) stated explicitly, else
+            # the compiler puts it elsewhere and xfrc_applied gains a lever
+            plate.add_body(name="tip_load", pos=[0, 0, 0.5 * t], explicitinertial=True,
+                           mass=0.0, ipos=[0, 0, 0], inertia=[0, 0, 0])
         parent = plate
     for k in range(n):
         for i in range(N_PER_SEGMENT):
