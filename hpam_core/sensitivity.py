@@ -266,6 +266,9 @@ def _tangents(result, design: MuscleDesign | None, hold: str, linalg: str) -> Ta
         raise ValueError("sensitivities: design differs from result.design (the one solved)")
     if hold not in HOLDS:
         raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
+    if getattr(result, "fiber_compliance", False) or getattr(result, "pipe_radius_mm", None):
+        raise ValueError("sensitivities cover the inextensible, unconfined model only: the "
+                         "result was solved with options fiber_compliance or pipe_radius_mm")
     if not result.success:
         raise ValueError(
             f"sensitivities need a converged result (success), got status {result.status}: "

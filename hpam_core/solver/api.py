@@ -52,10 +52,14 @@ def _real(name: str, value) -> float:
     return float(value)
 
 
-def target_height(design: MuscleDesign, h_mm, eps) -> float | None:
-    """The fixed height (mm) asked for by ``h_mm`` or ``eps``, or None (free height)."""
+def target_height(design: MuscleDesign, h_mm, eps, rest_ok: bool = False) -> float | None:
+    """The fixed height (mm) asked for by ``h_mm`` or ``eps``, or None (free height).
+    ``rest_ok``: the relaxed height itself (eps = 0) is allowed (elastic fibers)."""
     if h_mm is not None and eps is not None:
         raise ValueError("give h_mm or eps, not both")
+    if rest_ok and ((eps is not None and _real("eps", eps) == 0.0)
+                    or (h_mm is not None and _real("h_mm", h_mm) == design.h_max_mm)):
+        return design.h_max_mm
     if eps is not None:
         e = _real("eps", eps)
         if not math.isfinite(e) or not 0.0 < e < 1.0:
@@ -138,7 +142,18 @@ def build_result(prob: ChainProblem, pt: KKTPoint, status: Status, nit: int, met
         multipliers=pt.lam,
         design=d,
         active_bounds=tuple(prob.active),
+        fiber_stress_mpa=_fiber_stress(d, P, pt.lam, prob.N),
     )
+
+
+def _fiber_stress(design: MuscleDesign, P: np.ndarray, lam: np.ndarray, N: int):
+    """The largest fiber stress (MPa) from the link multipliers (:mod:`.extended`), or None
+    without fibers of positive diameter."""
+    from .extended import fiber_area_mm2, fiber_tensions
+
+    if design.n_fibers <= 0 or design.fiber_diameter_mm <= 0 or not np.all(np.isfinite(lam)):
+        return None
+    return float(np.max(fiber_tensions(design, P, lam[: N - 1])) / fiber_area_mm2(design))
 
 
 def _run_newton(prob: ChainProblem, P0: np.ndarray, opts: SolverOptions):
@@ -198,8 +213,8 @@ def solve(
     if not isinstance(design, MuscleDesign):
         raise ValueError(f"design must be a MuscleDesign, got {type(design).__name__}")
     p = _check_p(p_kpa)
-    h = target_height(design, h_mm, eps)
     opts = SolverOptions.from_dict(options, method)
+    h = target_height(design, h_mm, eps, rest_ok=opts.fiber_compliance)
     if x0 is not None:
         x0 = np.array(x0, dtype=float)
         if x0.shape != (design.n_joints, 3) or not np.all(np.isfinite(x0)):
@@ -223,6 +238,8 @@ def _start(design: MuscleDesign, p: float, h: float | None, method: str, opts: S
 
 def _solve(design: MuscleDesign, p: float, h: float | None, method: str,
            x0: np.ndarray | None, opts: SolverOptions) -> SolveResult:
+    if opts.fiber_compliance or opts.pipe_radius_mm is not None:
+        return _solve_extended(design, p, h, method, x0, opts)
     prob = ChainProblem(design, p, h)
     if x0 is None:
         P0, prob.nfev = _start(design, p, h, method, opts)
@@ -233,6 +250,45 @@ def _solve(design: MuscleDesign, p: float, h: float | None, method: str,
             P0[:, 2] *= h / P0[-1, 2]
     pt, status, nit = _METHODS[method](prob, P0, opts)
     return build_result(prob, pt, status, nit, method, opts)
+
+
+# Elastic fibers at the relaxed height (eps = 0): the inextensible start is solved this far
+# below it (contraction), then stretched to h_max (the fibers' strain there is ~1e-2).
+REST_START_EPS = 0.02
+
+
+def _solve_extended(design: MuscleDesign, p: float, h: float | None, method: str,
+                    x0: np.ndarray | None, opts: SolverOptions) -> SolveResult:
+    """Options fiber_compliance / pipe_radius_mm (:mod:`.extended`): from the inextensible,
+    unconfined solution (or ``x0``), the extended KKT system."""
+    from .extended import Extensions, extension_fields, link_compliance, solve_extended
+
+    R = opts.pipe_radius_mm
+    if R is not None and R <= design.r_mm:
+        raise ValueError(f"options pipe_radius_mm must be > r_mm = {design.r_mm} mm (the lids "
+                         f"fit inside the pipe), got {R}")
+    ext = Extensions(link_compliance(design) if opts.fiber_compliance else 0.0, R)
+    plain = replace(opts, fiber_compliance=False, pipe_radius_mm=None)
+    active: list = []
+    nfev = 0
+    if x0 is None:
+        hb = h
+        if h is not None and h > design.h_max_mm * (1.0 - REST_START_EPS):
+            hb = design.h_max_mm * (1.0 - REST_START_EPS)
+        start = _solve(design, p, hb, method, None, plain)
+        x0, nfev = start.joints, start.nfev
+        if start.success:
+            active = list(start.active_bounds)
+    P0 = np.array(x0, dtype=float)
+    if h is not None and abs(P0[-1, 2] - h) > 0:
+        P0[:, 2] *= h / P0[-1, 2]
+    prob = ChainProblem(design, p, h)
+    prob.active = active
+    prob.nfev = nfev
+    pt, status, nit, wall, e_s = solve_extended(prob, P0, ext, opts.tol, opts.ctol)
+    res = build_result(prob, pt, status, nit, "newton", opts)
+    return replace(res, method=method, f=pt.f,
+                   **extension_fields(design, prob, pt, ext, wall, e_s))
 
 
 def solve_or_raise(*args, **kw) -> SolveResult:

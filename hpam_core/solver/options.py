@@ -25,7 +25,7 @@ DEFAULT_OPTIONS = {
 
 # options that only some methods read (they are not in DEFAULT_OPTIONS, whose content is recorded
 # in the metadata of force tables)
-EXTRA_OPTIONS = ("light_check", "linalg", "jac", "ftol")
+EXTRA_OPTIONS = ("light_check", "linalg", "jac", "ftol", "fiber_compliance", "pipe_radius_mm")
 LINALG = ("banded", "dense")
 JAC = ("2-point", "exact")
 
@@ -122,6 +122,9 @@ class SolverOptions:
     linalg: str = "banded"  # newton: "banded" (O(N) per iteration) or "dense" (the reference)
     jac: str = "2-point"  # slsqp: "2-point" (the paper's recipe) or "exact"
     ftol: float | None = None  # slsqp: None is SLSQP_FTOL_FD or SLSQP_FTOL_EXACT
+    # elastic fibers in series with the shape (solver.extended; off: inextensible, the default)
+    fiber_compliance: bool = False
+    pipe_radius_mm: float | None = None  # a confining pipe (solver.extended; None: no pipe)
 
     def __post_init__(self) -> None:
         """Each option's type and range, a ValueError naming it (``options tol must be ...``)."""
@@ -137,7 +140,9 @@ class SolverOptions:
         if isinstance(self.maxiter, bool) or not isinstance(self.maxiter, numbers.Integral) \
                 or self.maxiter < 1:
             raise ValueError(f"options maxiter must be an integer >= 1, got {self.maxiter!r}")
-        for name in ("eig", "light_check"):
+        if self.pipe_radius_mm is not None:
+            real("pipe_radius_mm", self.pipe_radius_mm)
+        for name in ("eig", "light_check", "fiber_compliance"):
             if not isinstance(getattr(self, name), (bool, np.bool_)):
                 raise ValueError(f"options {name} must be True or False, "
                                  f"got {getattr(self, name)!r}")

@@ -58,6 +58,18 @@ class SolveResult:
     # solution, in the order of multipliers[N - 1:] (what hpam_core.sensitivities needs)
     design: MuscleDesign | None = field(default=None, repr=False)
     active_bounds: tuple[tuple[int, int], ...] = ()
+    # solver.extended (options fiber_compliance, pipe_radius_mm): with compliance, f includes
+    # -stretch_energy (N mm) and fiber_stress_mpa is the largest fiber stress (MPa; also
+    # reported for inextensible fibers, from the link multipliers); in a pipe, wall_force_n is
+    # the wall's total normal force on the muscle (N), wall_joints the joints held on the wall,
+    # wall_multipliers their normal forces (N, summed around the ring), in multipliers' tail
+    fiber_compliance: bool = False
+    pipe_radius_mm: float | None = None
+    stretch_energy: float = 0.0
+    fiber_stress_mpa: float | None = None
+    wall_force_n: float | None = None
+    wall_joints: tuple[int, ...] = ()
+    wall_multipliers: np.ndarray | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:  # short, readable
         return (

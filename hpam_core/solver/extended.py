@@ -1,0 +1,306 @@
+"""Elastic fibers and a confining pipe: the chain problem's KKT system with compliant link rows
+and wall bounds (solver options ``fiber_compliance`` and ``pipe_radius_mm``, both off by
+default: without them nothing here runs and every result is the inextensible, free one).
+
+Fiber compliance
+    Each link's constraint c_k = (l_k^2 - L^2) / (2L) = 0 becomes elastic. The fibers are
+    St Venant-Kirchhoff rods: one fiber's link stores (E A L / 2) e_k^2 with the Green strain
+    e_k = (l_k^2 - L^2) / (2 L^2) = c_k / L (A = pi d^2 / 4). The muscle's N_f fibers (the chain
+    is one fiber; its joints stand for the N_f rotated copies, so g = -f and its gradient are
+    the whole muscle's) add E_s = sum_k N_f E A c_k^2 / (2 L) to g. Stationarity of g + E_s is
+    grad g + J^T lam = 0 with lam_k = N_f E A c_k / L, i.e. the link rows of the KKT system
+    become c_k - D_k lam_k = 0 with
+
+        D_k = L / (N_f E A)   (mm/N),     [W  J^T] [dx  ]     [grad g + J^T lam]
+                                          [J  -D ] [dlam] = - [c - D lam       ]
+
+    still banded (D is diagonal). One fiber's tension in link k is dE_s/dl_k / N_f,
+    T_k = lam_k l_k / (N_f L) (N), its stress T_k / A (MPa). D -> 0 (E -> inf) is the
+    inextensible model; at small strain the law is Hooke's, T = E A (l - L) / L (1 + O(e)).
+    The force is still F = -df*/dh with f* the optimum of f - E_s (envelope theorem), the same
+    multiplier formula as the inextensible model. With compliance the relaxed height h_max
+    (eps = 0) is an ordinary point: the fibers stretch, the force there is finite.
+
+Confinement
+    A pipe of radius R bounds every interior joint: w_j = (x_j^2 + y_j^2 - R^2) / (2R) <= 0.
+    Joints that cross it are held on the wall as equalities (an active set, as the azimuth
+    bounds), released when their multiplier turns negative. The model is axisymmetric (volume
+    and rubber see each joint's radius), so lam_j >= 0 is the wall's normal force (N) on the
+    whole ring of joints j; their sum is the wall force, the normal load that anchors the
+    muscle (friction coefficient times it is the anchoring force).
+
+Iteration: Newton on the KKT equations above (the Lagrangian Hessian W adds lam_j / R on the
+x, y of each held joint), damped by backtracking on the scaled residual norm, from the
+inextensible free solution (or ``x0``); dense linear algebra, O(N^3) per iteration (fine for the
+N <= a few hundred of tables and checks). Second-order sufficiency: W + J_c^T D_c^-1 J_c (the
+Hessian of g + E_s) positive definite on the null space of the hard rows (Finsler's lemma).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+import scipy.linalg as sla
+
+from ..design import MuscleDesign
+from ..energy import objective
+from .kkt import KKTPoint, certify, hessian_scale
+from .problem import ChainProblem
+from .status import Status
+
+# Ultimate tensile strength of NiTi wire, MPa: 1070 MPa fully annealed, up to 1900 MPa work
+# hardened (Johnson Matthey Medical, "Nitinol Technical Properties"; Fort Wayne Metals' NiTi
+# wire datasheets give 1300-1500 MPa for superelastic wire). The lower, annealed figure is the
+# warning threshold: a fiber stress above it is not physical for the Table 1 fibers.
+FIBER_STRENGTH_MPA = 1070.0
+# Wall contact: a joint farther out than R (1 + WALL_TOL) is held on the wall; a held joint is
+# released when its multiplier is below -WALL_RELEASE_TOL max |grad g| (at a maximum of f the
+# wall pushes inward: lam >= 0).
+WALL_TOL = 1e-12
+WALL_RELEASE_TOL = 1e-9
+WALL_CHANGES_PER_JOINT = 4  # active-set changes per joint before giving up (cycling guard)
+EXT_MAXITER = 100  # Newton iterations per active set
+EXT_LINE_SEARCH_STEPS = 40
+EXT_ARMIJO = 1e-4
+
+
+def fiber_area_mm2(design: MuscleDesign) -> float:
+    """Cross-section A = pi d^2 / 4 of one fiber, mm^2."""
+    return math.pi * design.fiber_diameter_mm**2 / 4.0
+
+
+def link_compliance(design: MuscleDesign) -> float:
+    """D = L / (N_f E A), mm/N: the regularisation of every link row (see the module head).
+    ValueError when the design has no elastic fibers to be compliant with."""
+    for name in ("n_fibers", "fiber_diameter_mm", "fiber_modulus_mpa"):
+        if getattr(design, name) <= 0:
+            raise ValueError(f"options fiber_compliance needs design {name} > 0, "
+                             f"got {getattr(design, name)}")
+    return design.link_mm / (design.n_fibers * design.fiber_modulus_mpa * fiber_area_mm2(design))
+
+
+def fiber_tensions(design: MuscleDesign, P: np.ndarray, lam_links: np.ndarray) -> np.ndarray:
+    """One fiber's tension T_k = lam_k l_k / (N_f L) in each link (N-1,), N, from the link
+    multipliers (lam_k l_k / L is the force along link k carried by all N_f fibers)."""
+    lengths = np.linalg.norm(np.diff(P, axis=0), axis=1)
+    return lam_links * lengths / (design.n_fibers * design.link_mm)
+
+
+@dataclass(frozen=True)
+class Extensions:
+    """What the extended problem adds: link compliance D (mm/N, 0: inextensible) and the pipe
+    radius (mm, None: no pipe)."""
+
+    compliance_mm_per_n: float = 0.0
+    pipe_radius_mm: float | None = None
+
+
+class _Extended:
+    """The chain problem ``prob`` (its held azimuth bounds fixed) plus compliant link rows and
+    the wall rows of the joints in ``wall``."""
+
+    def __init__(self, prob: ChainProblem, ext: Extensions):
+        self.prob = prob
+        self.ext = ext
+        self.R = ext.pipe_radius_mm
+        self.wall: list[int] = []
+        self.pos = {int(c): i for i, c in enumerate(prob.cols)}
+
+    @property
+    def m(self) -> int:
+        return self.prob.m + len(self.wall)
+
+    def dvec(self) -> np.ndarray:
+        D = np.zeros(self.m)
+        D[: self.prob.N - 1] = self.ext.compliance_mm_per_n
+        return D
+
+    def rows(self, P):
+        """c (m,) and J (m, n): links, held azimuth bounds, wall rows."""
+        prob = self.prob
+        c, Jf = prob.cons(P)
+        J = Jf[:, prob.cols]
+        if self.wall:
+            R = self.R
+            idx = np.array(self.wall)
+            w = (P[idx, 0] ** 2 + P[idx, 1] ** 2 - R**2) / (2.0 * R)
+            Jw = np.zeros((len(idx), prob.n))
+            for r, j in enumerate(self.wall):
+                for a in (0, 1):
+                    i = self.pos.get(3 * j + a)
+                    if i is not None:
+                        Jw[r, i] = P[j, a] / R
+            c = np.concatenate([c, w])
+            J = np.vstack([J, Jw])
+        return c, J
+
+    def evaluate(self, x, lam, order=2):
+        """P, f, full gradient G of g, c, J, residuals (r1, r2) and (order 2) W."""
+        prob = self.prob
+        P = prob.joints(x)
+        prob.nfev += 1
+        f, Gp, Hp = objective(P, prob.d, prob.p_mpa, order)
+        G = -Gp.ravel()
+        c, J = self.rows(P)
+        r1 = G[prob.cols] + J.T @ lam
+        r2 = c - self.dvec() * lam
+        W = None
+        if order == 2 and np.isfinite(f):
+            W = prob.lagrangian_hessian(-Hp, lam).copy()
+            nl = prob.m
+            for r, j in enumerate(self.wall):
+                for a in (0, 1):
+                    i = self.pos.get(3 * j + a)
+                    if i is not None:
+                        W[i, i] += lam[nl + r] / self.R
+        return P, f, G, c, J, r1, r2, W
+
+    def violators(self, P) -> list[int]:
+        rad = np.hypot(P[1:-1, 0], P[1:-1, 1])
+        held = set(self.wall)
+        out = np.nonzero(rad > self.R * (1.0 + WALL_TOL))[0] + 1
+        return [int(j) for j in out if int(j) not in held]
+
+
+def _lsq_multipliers(J, Gx):
+    return -np.linalg.lstsq(J.T, Gx, rcond=None)[0]
+
+
+def _newton(ep: _Extended, x, lam, tol, ctol, gs):
+    """Damped Newton on the KKT equations with the current active sets. Returns
+    (x, lam, status, iterations)."""
+    L = ep.prob.L
+
+    def merit(r1, r2):
+        return float(np.sum((r1 / gs) ** 2) + np.sum((r2 / L) ** 2))
+
+    nit = 0
+    for nit in range(1, EXT_MAXITER + 1):
+        _, f, _, _, J, r1, r2, W = ep.evaluate(x, lam)
+        if not np.isfinite(f) or not np.all(np.isfinite(r1)):
+            return x, lam, Status.NON_FINITE, nit
+        if np.max(np.abs(r1)) <= tol * gs and np.max(np.abs(r2), initial=0.0) <= ctol * L:
+            return x, lam, Status.CONVERGED, nit
+        n, m = len(x), len(lam)
+        K = np.zeros((n + m, n + m))
+        K[:n, :n] = W
+        K[:n, n:] = J.T
+        K[n:, :n] = J
+        K[n:, n:] = -np.diag(ep.dvec())
+        try:
+            step = sla.solve(K, -np.concatenate([r1, r2]), assume_a="sym")
+        except (np.linalg.LinAlgError, ValueError):
+            return x, lam, Status.NON_FINITE, nit
+        dx, dl = step[:n], step[n:]
+        phi0 = merit(r1, r2)
+        alpha = 1.0
+        for _ in range(EXT_LINE_SEARCH_STEPS):
+            xt, lt = x + alpha * dx, lam + alpha * dl
+            _, ft, _, _, _, r1t, r2t, _ = ep.evaluate(xt, lt, order=1)
+            if np.isfinite(ft) and merit(r1t, r2t) <= (1.0 - 2.0 * EXT_ARMIJO * alpha) * phi0:
+                break
+            alpha *= 0.5
+        else:
+            return x, lam, Status.LINE_SEARCH_FAILED, nit
+        x, lam = xt, lt
+    return x, lam, Status.MAX_ITER, nit
+
+
+def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: float,
+                   ctol: float):
+    """Equilibrium of ``prob`` (its held azimuth bounds as given) with the extensions, from
+    joints P0 (N, 3). Returns (KKTPoint, status, iterations, wall joints, stretch energy N mm);
+    the KKTPoint's multipliers are the links', the held azimuth bounds', then the wall rows'."""
+    ep = _Extended(prob, ext)
+    P0 = np.array(P0, dtype=float)
+    if ep.R is not None:
+        rad = np.hypot(P0[1:-1, 0], P0[1:-1, 1])
+        out = rad >= ep.R * (1.0 - 1e-9)
+        P0[1:-1][out, :2] *= (ep.R / rad[out])[:, None]
+        ep.wall = [int(j) + 1 for j in np.nonzero(out)[0]]
+    x = prob.pack(P0)
+    _, f, G, c, J, _, _, _ = ep.evaluate(x, np.zeros(ep.m), order=1)
+    gs = max(float(np.max(np.abs(G[prob.cols]))), 1e-300)
+    lam = _lsq_multipliers(J, G[prob.cols])
+    if ext.compliance_mm_per_n > 0:
+        # start the compliant rows from their constitutive law
+        nl = prob.N - 1
+        lam[:nl] = np.maximum(lam[:nl], c[:nl] / ext.compliance_mm_per_n)
+    total = 0
+    changes = 0
+    while True:
+        x, lam, status, nit = _newton(ep, x, lam, tol, ctol, gs)
+        total += nit
+        if status != Status.CONVERGED or ep.R is None:
+            break
+        if changes >= WALL_CHANGES_PER_JOINT * prob.N:
+            status = Status.MAX_ITER
+            break
+        P = prob.joints(x)
+        nb = prob.m
+        lw = lam[nb:]
+        new = ep.violators(P)
+        if new:
+            ep.wall.extend(new)
+            lam = np.concatenate([lam, np.zeros(len(new))])
+            changes += 1
+            continue
+        if lw.size and np.min(lw) < -WALL_RELEASE_TOL * gs:
+            k = int(np.argmin(lw))
+            del ep.wall[k]
+            lam = np.delete(lam, nb + k)
+            changes += 1
+            continue
+        break
+    P, f, G, c, J, r1, r2, W = ep.evaluate(x, lam)
+    D = ep.dvec()
+    soft = D > 0
+    if np.any(soft):
+        e_s = float(np.sum(c[soft] ** 2 / (2.0 * D[soft])))
+        Wp = W + J[soft].T @ (J[soft] / D[soft][:, None])
+    else:
+        e_s = 0.0
+        Wp = W
+    Jh = J[~soft]
+    if Jh.shape[0]:
+        Lc, _ = certify(Wp, Jh, hessian_scale(Wp))
+        certified = Lc is not None
+    else:
+        certified = sla.eigvalsh(Wp)[0] > 0 if np.all(np.isfinite(Wp)) else False
+    gsx = max(float(np.max(np.abs(G[prob.cols]))), 1e-300)
+    pt = KKTPoint(P=P, G=G, lam=lam, stat=float(np.max(np.abs(r1)) / gsx),
+                  cres=float(np.max(np.abs(r2), initial=0.0) / prob.L), f=f - e_s,
+                  W=Wp, J=Jh, certified=bool(certified))
+    return pt, status, total, tuple(ep.wall), e_s
+
+
+def extension_fields(design: MuscleDesign, prob: ChainProblem, pt: KKTPoint, ext: Extensions,
+                     wall: tuple[int, ...], e_s: float) -> dict:
+    """The result fields of the extensions: fiber stress (max over links, MPa) with the
+    strength warning, wall force and contact joints."""
+    out: dict = {"fiber_compliance": ext.compliance_mm_per_n > 0,
+                 "pipe_radius_mm": ext.pipe_radius_mm, "stretch_energy": e_s}
+    lam = pt.lam
+    if design.n_fibers > 0 and design.fiber_diameter_mm > 0:
+        T = fiber_tensions(design, pt.P, lam[: prob.N - 1])
+        stress = float(np.max(T) / fiber_area_mm2(design))
+        out["fiber_stress_mpa"] = stress
+        if stress > FIBER_STRENGTH_MPA:
+            warnings.warn(
+                f"fiber stress {stress:.0f} MPa exceeds the NiTi strength "
+                f"{FIBER_STRENGTH_MPA:.0f} MPa (FIBER_STRENGTH_MPA) at p = "
+                f"{prob.p_kpa:g} kPa, h = {pt.P[-1, 2]:.4g} mm", stacklevel=4)
+    if ext.pipe_radius_mm is not None:
+        lw = lam[prob.m:]
+        out["wall_force_n"] = float(np.sum(lw))
+        out["wall_joints"] = tuple(int(j) for j in wall)
+        out["wall_multipliers"] = np.array(lw)
+    return out
+
+
+def extended_result(res, fields: dict):
+    """The SolveResult ``res`` with the extension fields (its f already includes -E_s)."""
+    return replace(res, **fields)
