@@ -280,7 +280,7 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
 def extension_fields(design: MuscleDesign, prob: ChainProblem, pt: KKTPoint, ext: Extensions,
                      wall: tuple[int, ...], e_s: float) -> dict:
     """The result fields of the extensions: fiber stress (max over links, MPa) with the
-    strength warning, wall force and contact joints."""
+    strength warning (elastic fibers only), wall force and contact joints."""
     out: dict = {"fiber_compliance": ext.compliance_mm_per_n > 0,
                  "pipe_radius_mm": ext.pipe_radius_mm, "stretch_energy": e_s}
     lam = pt.lam
@@ -288,7 +288,8 @@ def extension_fields(design: MuscleDesign, prob: ChainProblem, pt: KKTPoint, ext
         T = fiber_tensions(design, pt.P, lam[: prob.N - 1])
         stress = float(np.max(T) / fiber_area_mm2(design))
         out["fiber_stress_mpa"] = stress
-        if stress > FIBER_STRENGTH_MPA:
+        if ext.compliance_mm_per_n > 0 and stress > FIBER_STRENGTH_MPA:
+            # (inextensible fibers: the stress near rest grows without bound by construction)
             warnings.warn(
                 f"fiber stress {stress:.0f} MPa exceeds the NiTi strength "
                 f"{FIBER_STRENGTH_MPA:.0f} MPa (FIBER_STRENGTH_MPA) at p = "

@@ -1,0 +1,145 @@
+"""Elastic fibers and a confining pipe (issue 11; hpam_core.solver.extended).
+
+    python benchmarks/bench_extended.py                     # all sections
+    python benchmarks/bench_extended.py --section rest
+
+Sections
+  rest      fiber compliance: the Table 1 design (alpha = 60) at 50 kPa, the force near and at
+            eps = 0, inextensible against elastic fibers (60 NiTi fibers, 0.075 mm, 60 GPa),
+            beside the paper's measured 184 N; the largest fiber stress against the strength.
+  stiff     convergence to the inextensible model as E grows (fiber bending off, so E sets the
+            axial compliance only), force at eps = 0.1 and eps_max; error ratio per decade.
+  pipe      confinement: Table 1 design at 50 kPa in pipes of radius R: stroke (eps_max) and the
+            wall's normal force (the anchoring load) at eps_max and at fixed eps.
+  area      the p x area check: alpha = 0, t = 0, no bending, free height in a pipe: the wall
+            force against p times the contact area of the exact straight-fiber solution (two free
+            arcs of equator radius R plus a cylinder), and against the discrete contact extent,
+            vs N.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+import warnings
+
+from scipy.integrate import quad
+
+from hpam_core import preset, solve
+from hpam_core.design import MuscleDesign
+from hpam_core.solver.extended import FIBER_STRENGTH_MPA
+
+P_KPA = 50.0
+PAPER_FORCE_N = 184.0  # measured initial force, 50 kPa (paper, prototype of Table 1)
+COMPLIANT = {"fiber_compliance": True}
+
+
+def _solve(*a, **k):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the strength warning: the stress is in the table
+        return solve(*a, **k)
+
+
+def rest() -> None:
+    d = preset("table1-a60")
+    print(f"## fiber compliance: {d.n_fibers} fibers, d = {d.fiber_diameter_mm} mm, "
+          f"E = {d.fiber_modulus_mpa:g} MPa, p = {P_KPA:g} kPa (paper measured "
+          f"{PAPER_FORCE_N:g} N at eps = 0; strength {FIBER_STRENGTH_MPA:g} MPa)")
+    print(f"{'eps':>7} {'F inext N':>10} {'F elastic N':>12} {'sigma inext MPa':>16} "
+          f"{'sigma elastic MPa':>18} {'nit':>4} {'s':>6}")
+    for eps in (0.1, 0.05, 0.02, 0.01, 0.005, 0.001, 0.0):
+        r0 = _solve(d, P_KPA, eps=eps) if eps > 0 else None
+        t = time.perf_counter()
+        r1 = _solve(d, P_KPA, eps=eps, options=COMPLIANT)
+        dt = time.perf_counter() - t
+        assert r1.success, r1.message
+        f0 = f"{r0.force_n:10.1f}" if r0 else f"{'inf':>10}"
+        s0 = f"{r0.fiber_stress_mpa:16.0f}" if r0 else f"{'inf':>16}"
+        print(f"{eps:7.3f} {f0} {r1.force_n:12.1f} {s0} {r1.fiber_stress_mpa:18.0f} "
+              f"{r1.nit:4d} {dt:6.2f}")
+    r = _solve(d, P_KPA, eps=0.0, options=COMPLIANT)
+    print(f"force at eps = 0: {r.force_n:.1f} N elastic vs {PAPER_FORCE_N:g} N measured "
+          f"(ratio {r.force_n / PAPER_FORCE_N:.2f}); largest fiber stress "
+          f"{r.fiber_stress_mpa:.0f} MPa, strain {r.fiber_stress_mpa / d.fiber_modulus_mpa:.4f}")
+
+
+def stiff() -> None:
+    d = preset("table1-a60").with_(fiber_bending=False)
+    ref = solve(d, P_KPA, eps=0.1)
+    ref_max = solve(d, P_KPA)
+    print("\n## stiff limit: Table 1 a60, fiber bending off, 50 kPa; E x k, inextensible "
+          f"reference F(eps = 0.1) = {ref.force_n:.6f} N, eps_max = {ref_max.eps:.6f}")
+    print(f"{'k':>8} {'F N':>12} {'rel err F':>10} {'ratio':>6} {'eps_max':>10} "
+          f"{'rel err eps':>11}")
+    prev = None
+    for k in (1.0, 10.0, 100.0, 1e3, 1e4, 1e5):
+        dk = d.with_(fiber_modulus_mpa=d.fiber_modulus_mpa * k)
+        r = _solve(dk, P_KPA, eps=0.1, options=COMPLIANT)
+        rm = _solve(dk, P_KPA, options=COMPLIANT)
+        e = abs(r.force_n - ref.force_n) / ref.force_n
+        em = abs(rm.eps - ref_max.eps) / ref_max.eps
+        ratio = f"{prev / e:6.1f}" if prev else f"{'':>6}"
+        print(f"{k:8.0e} {r.force_n:12.6f} {e:10.2e} {ratio} {rm.eps:10.6f} {em:11.2e}")
+        prev = e
+
+
+def pipe() -> None:
+    d = preset("table1-a60")
+    free = solve(d, P_KPA)
+    print(f"\n## confinement: Table 1 a60 at {P_KPA:g} kPa, free eps_max = {free.eps:.4f}, "
+          f"r_max = {free.r_max_mm:.3f} mm (lid radius {d.r_mm} mm)")
+    print(f"{'R mm':>6} {'room %':>7} {'eps_max':>8} {'wall N @max':>12} {'contacts':>8} "
+          f"{'F N @0.05':>10} {'wall N @0.05':>13} {'F N @0.1':>9} {'wall N @0.1':>12}")
+    for R in (free.r_max_mm + 1.0, 30.0, 29.0, 28.0, 27.0, 26.5, 26.0, 25.5):
+        rm = solve(d, P_KPA, options={"pipe_radius_mm": R})
+        assert rm.success, rm.message
+        cells = []
+        for eps in (0.05, 0.1):
+            if eps < rm.eps:
+                r = solve(d, P_KPA, eps=eps, options={"pipe_radius_mm": R})
+                assert r.success, r.message
+                cells.append(f"{r.force_n:10.1f} {r.wall_force_n:13.1f}")
+            else:
+                cells.append(f"{'-':>10} {'-':>13}")
+        print(f"{R:6.2f} {100 * (R / d.r_mm - 1):7.1f} {rm.eps:8.4f} {rm.wall_force_n:12.1f} "
+              f"{len(rm.wall_joints):8d} {cells[0][:10]:>9} {cells[0][11:]:>13} "
+              f"{cells[1][:10]:>9} {cells[1][11:]:>12}")
+
+
+def exact_contact_length(d: MuscleDesign, R: float) -> float:
+    """Straight-fiber limit, free height, in a pipe of radius R: free arcs tangent to the wall
+    (dz/ds = r^2 / R^2, length R int_{r/R}^1 du / sqrt(1 - u^4) each) and a cylinder."""
+    la = R * quad(lambda u: 1 / math.sqrt(1 - u**4), d.r_mm / R, 1)[0]
+    return d.fiber_length_mm - 2 * la
+
+
+def area(ns=(30, 60, 120, 240)) -> None:
+    R = 12.0
+    print(f"\n## p x area: alpha = 0, t = 0, no bending, r = 10, h_max = 40 mm, pipe R = {R} mm, "
+          f"{P_KPA:g} kPa, free height")
+    print(f"{'N':>5} {'wall N':>10} {'p A exact':>10} {'rel err':>9} {'p A discrete':>12} "
+          f"{'rel err':>9} {'contacts':>8} {'nit':>5} {'s':>7}")
+    for n in ns:
+        d = MuscleDesign(r_mm=10, h_max_mm=40, alpha_deg=0, t_mm=0, n_joints=n,
+                         fiber_bending=False)
+        t = time.perf_counter()
+        r = solve(d, P_KPA, options={"pipe_radius_mm": R})
+        dt = time.perf_counter() - t
+        assert r.success, r.message
+        pa = P_KPA / 1000 * 2 * math.pi * R * exact_contact_length(d, R)
+        z = r.joints[list(r.wall_joints), 2]
+        pd = P_KPA / 1000 * 2 * math.pi * R * (z.max() - z.min())
+        print(f"{n:5d} {r.wall_force_n:10.4f} {pa:10.4f} {r.wall_force_n / pa - 1:9.2e} "
+              f"{pd:12.4f} {r.wall_force_n / pd - 1:9.2e} {len(r.wall_joints):8d} {r.nit:5d} "
+              f"{dt:7.2f}")
+
+
+SECTIONS = {"rest": rest, "stiff": stiff, "pipe": pipe, "area": area}
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--section", choices=list(SECTIONS), action="append")
+    args = ap.parse_args()
+    for name in args.section or list(SECTIONS):
+        SECTIONS[name]()
