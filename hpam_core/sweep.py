@@ -47,6 +47,8 @@ class SweepResult:
     # tangent eigenvalue), and that eigenvalue (relative; NaN unless options eig=True)
     second_order: np.ndarray | None = field(default=None, repr=False)
     tangent_max_eig: np.ndarray | None = field(default=None, repr=False)
+    # per point: the pipe wall's normal force on the muscle (N; options pipe_radius_mm), or None
+    wall_force_n: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def total_iterations(self) -> int:
@@ -170,6 +172,8 @@ def _sweep(design, p_kpa, fr, keep_joints, method, opts, progress, t0, rmax=None
         max_result=rmax,
         joints=np.stack([r.joints for r in results]) if keep_joints else None,
         seconds=time.perf_counter() - t0,
+        wall_force_n=(None if rmax.wall_force_n is None
+                      else np.array([r.wall_force_n for r in results])),
     )
 
 
@@ -194,6 +198,7 @@ def _no_contraction_sweep(design, p_kpa, fr, rmax, keep_joints, progress, t0) ->
         max_result=rmax,
         joints=np.repeat(rmax.joints[None], m, axis=0) if keep_joints else None,
         seconds=time.perf_counter() - t0,
+        wall_force_n=None if rmax.wall_force_n is None else np.full(m, rmax.wall_force_n),
     )
 
 

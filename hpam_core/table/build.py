@@ -96,7 +96,11 @@ def build_table(
     R = np.empty((n_nodes, n_eps))
     V = np.empty((n_nodes, n_eps))
     J = np.empty((n_nodes, n_eps, design.n_joints, 3)) if keep_joints else None
-    for k, (eps_max, eps, F, rmax, vol, joints) in enumerate(results, start=1):
+    confined = (options or {}).get("pipe_radius_mm") is not None
+    Wf = np.zeros((n_nodes, n_eps)) if confined else None  # p = 0: no wall force
+    for k, (eps_max, eps, F, rmax, vol, joints, wall) in enumerate(results, start=1):
+        if Wf is not None:
+            Wf[k] = wall
         em[k] = eps_max
         G[k] = F * np.sqrt(eps) / p_nodes[k]
         G[k, -1] = 0.0  # F = 0 at eps_max by definition
@@ -134,7 +138,7 @@ def build_table(
     }
     table = ForceTable(design=design, p_kpa_max=p_kpa_max, p_scale_kpa=p_scale_kpa,
                 p_nodes_kpa=p_nodes, u_nodes=np.sqrt(fr), eps_max_nodes=em, g_nodes=G,
-                r_max_nodes=R, volume_nodes=V, joints=J, meta=meta)
+                r_max_nodes=R, volume_nodes=V, joints=J, meta=meta, wall_force_nodes=Wf)
     meta["content_hash"] = content_hash(meta, table._arrays())
     return table
 
@@ -152,4 +156,5 @@ def _sweep_group(design, p_kpa, fractions, keep_joints, options):
                                        keep_joints=keep_joints, options=options)
             except ConvergenceError as exc:
                 raise ConvergenceError(f"table build failed at p = {pk:g} kPa: {exc}") from None
-    return [(r.eps_max, r.eps, r.force_n, r.r_max_mm, r.volume_mm3, r.joints) for r in res]
+    return [(r.eps_max, r.eps, r.force_n, r.r_max_mm, r.volume_mm3, r.joints, r.wall_force_n)
+            for r in res]

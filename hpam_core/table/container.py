@@ -51,6 +51,8 @@ class ForceTable:
       volume_nodes (n_p + 1, n_eps) V in mm^3
       joints       (n_p + 1, n_eps, N, 3) fiber joints in mm, or None (build(keep_joints=True))
       meta         JSON-able build metadata (solver settings, versions, build time, content hash)
+      wall_force_nodes (n_p + 1, n_eps) the pipe wall's normal force on the muscle in N, or None
+                   (a table built in a pipe: options pipe_radius_mm, see :attr:`pipe_radius_mm`)
     """
 
     design: MuscleDesign
@@ -64,21 +66,24 @@ class ForceTable:
     volume_nodes: np.ndarray
     joints: np.ndarray | None = field(default=None, repr=False)
     meta: dict = field(default_factory=dict, repr=False)
+    wall_force_nodes: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
         n_p1, n_u = self.g_nodes.shape
         if n_p1 < 3 or n_u < 4:
             raise ValueError(f"table grid too small: {self.g_nodes.shape}")
-        for name in ("r_max_nodes", "volume_nodes"):
-            if getattr(self, name).shape != (n_p1, n_u):
+        for name in ("r_max_nodes", "volume_nodes", "wall_force_nodes"):
+            if getattr(self, name) is None:
+                continue
+            if np.shape(getattr(self, name)) != (n_p1, n_u):
                 raise ValueError(f"{name} must have shape {(n_p1, n_u)}")
         if self.p_nodes_kpa.shape != (n_p1,) or self.eps_max_nodes.shape != (n_p1,):
             raise ValueError("p_nodes_kpa and eps_max_nodes must have shape (n_p + 1,)")
         if self.u_nodes.shape != (n_u,):
             raise ValueError("u_nodes must have shape (n_eps,)")
         for name in ("p_nodes_kpa", "u_nodes", "eps_max_nodes", "g_nodes", "r_max_nodes",
-                     "volume_nodes", "joints"):
+                     "volume_nodes", "joints", "wall_force_nodes"):
             a = getattr(self, name)
             if a is None:
                 continue
@@ -115,6 +120,9 @@ class ForceTable:
         cr = flat(bicubic_coefficients(self.r_max_nodes, monotone=True))
         set_(self, "_gr_c", np.ascontiguousarray(np.stack([cg, cr], axis=1)))  # (cells, 2, 4, 4)
         set_(self, "_v_c", np.ascontiguousarray(flat(bicubic_coefficients(self.volume_nodes))))
+        if self.wall_force_nodes is not None:
+            set_(self, "_w_c", np.ascontiguousarray(
+                flat(bicubic_coefficients(self.wall_force_nodes))))
 
     # ---- resolution ----------------------------------------------------------------------------
     @property
@@ -223,6 +231,26 @@ class ForceTable:
         S = s[:, None] ** _POW
         return np.einsum("kab,ka,kb->k", self._v_c[k], S, T).reshape(shape)
 
+    def wall_force_n(self, eps, p_kpa) -> np.ndarray:
+        """The pipe wall's normal force on the muscle (N) at (eps, p_kpa), broadcast shape; same
+        clamping as lookup. ValueError for a table built without a pipe."""
+        if self.wall_force_nodes is None:
+            raise ValueError("this table was built without a pipe (no wall force): build it "
+                             "with options={'pipe_radius_mm': R}")
+        shape, e, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
+        S = s[:, None] ** _POW
+        return np.einsum("kab,ka,kb->k", self._w_c[k], S, T).reshape(shape)
+
+    @property
+    def pipe_radius_mm(self) -> float | None:
+        """The radius (mm) of the pipe the table was built in (metadata), or None."""
+        return self.meta.get("solver", {}).get("options", {}).get("pipe_radius_mm")
+
+    @property
+    def fiber_compliance(self) -> bool:
+        """Whether the table was built with elastic fibers (metadata)."""
+        return bool(self.meta.get("solver", {}).get("options", {}).get("fiber_compliance"))
+
     def eps_max(self, p_kpa) -> np.ndarray:
         """Maximum contraction eps_max(p) (dimensionless) for p_kpa in [0, p_kpa_max], same shape."""
         p = _as_float_array("p_kpa", p_kpa)
@@ -268,6 +296,8 @@ class ForceTable:
         }
         if self.joints is not None:
             a["joints"] = self.joints
+        if self.wall_force_nodes is not None:
+            a["wall_force_nodes"] = self.wall_force_nodes
         return a
 
     @property

@@ -145,3 +145,31 @@ def test_bad_extension_options_name_the_field():
         solve(d, 50, options={"fiber_compliance": "yes"})
     with pytest.raises(ValueError, match="n_fibers"):
         solve(d.with_(n_fibers=0), 50, eps=0.1, options=COMPLIANT)
+
+
+def test_a_table_built_in_a_pipe_holds_the_wall_force_and_its_radius(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hpam_core.table import ForceTable
+
+    d = preset("table1-a60")
+    R = 27.0
+    with ThreadPoolExecutor(1) as ex:
+        t = ForceTable.build(d, n_p=4, n_eps=6, executor=ex, options={"pipe_radius_mm": R})
+    assert t.pipe_radius_mm == R and not t.fiber_compliance
+    p = float(t.p_nodes_kpa[-1])
+    direct = solve(d, p, options={"pipe_radius_mm": R})
+    assert t.eps_max(p) == pytest.approx(direct.eps, rel=1e-9)
+    # at a node the table returns the solved wall force
+    eps = float(t.u_nodes[2] ** 2 * t.eps_max(p))
+    node = solve(d, p, eps=eps, options={"pipe_radius_mm": R})
+    assert float(t.wall_force_n(eps, p)) == pytest.approx(node.wall_force_n, rel=1e-6)
+    assert float(t.wall_force_n(0.5 * eps, 0.0)) == 0.0
+    back = ForceTable.load(t.save(tmp_path / "pipe.npz"))
+    assert np.array_equal(back.wall_force_nodes, t.wall_force_nodes)
+    assert back.pipe_radius_mm == R
+    with ThreadPoolExecutor(1) as ex:
+        free = ForceTable.build(d, n_p=3, n_eps=4, executor=ex)
+    assert free.pipe_radius_mm is None and free.wall_force_nodes is None
+    with pytest.raises(ValueError, match="without a pipe"):
+        free.wall_force_n(0.1, 50)
