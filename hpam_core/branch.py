@@ -43,6 +43,11 @@ P_CONTINUATION_STEP = 10.0
 P_CONTINUATION_MAX_KPA = 1e5
 P_CONTINUATION_HALVINGS = 6
 BISECTIONS = 30
+# The free-height maximum found from the last F > 0 point is accepted down to this fraction of
+# its eps: with fiber bending on long chains, branches of nearly equal f cross densely near rest
+# (F along the traced branch jumps by more than its own size, e.g. h/r = 30, alpha = 120, t = 1
+# at 0.1 kPa), and a neighbouring branch's maximum just below is the model's answer too.
+BRACKET_LOW_FACTOR = 0.5
 
 
 def relaxed_objective(design: MuscleDesign, p_kpa: float) -> float:
@@ -208,7 +213,8 @@ def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton
             else:
                 nxt, u_next = r, um
     hi = 1.0 if nxt is None else nxt.eps
-    found = _free_from(design, p_kpa, last.joints, last.eps, hi, f_rest, method, options)
+    found = _free_from(design, p_kpa, last.joints, BRACKET_LOW_FACTOR * last.eps, hi, f_rest,
+                       method, options)
     if found is None:
         raise ConvergenceError(
             f"maximum contraction on the branch from rest not found (F > 0 up to eps = "
