@@ -1,0 +1,146 @@
+"""The arm's run time against tip-position error: timestep x integrator x curve resolution,
+against a converged reference (issue 11, "Run time against error, per scene", the arm).
+
+Scene: the default arm (4 segments, first-order valves tau = 0.05 s), from rest, a fixed
+schedule of random per-muscle pressure commands in [0, 50] kPa held 0.1 s each for 1 s (seed 3);
+the tip sampled every 5 ms. The physical model is the same in every run: the fiber limits' solref
+time constant is the default arm's 2e-4 s wherever MuJoCo allows it (2 dt is its floor, so above
+dt = 1e-4 s the limits get softer: that is part of those timesteps' error).
+
+Reference: dt = 1e-5 s, RK4, fine curves (n_eps 2048, n_p 200); its own error is shown by the
+row at dt = 5e-6 s. Error: the largest tip distance from the reference over the run (mm), and
+that as a % of the reference tip's largest excursion from its rest position. Wall time is the
+median of ``--repeat`` runs of the whole second (mj_step with the in-engine muscles); the load
+of the machine makes absolute figures noisy, the ratio to today's default in the same run less so.
+
+Run: ``.venv/bin/python benchmarks/bench_arm_frontier.py [--quick] [--repeat N] [--valve-tau S]``
+(``--valve-tau 0``: ideal valves, the stiffest case: a step of pressure on a muscle at h_max).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from hpam_robot.actuation.bank import CurveResolution
+from hpam_robot.robots.arm import Arm, ArmConfig, arm_curves
+
+DURATION_S = 1.0
+HOLD_S = 0.1
+SAMPLE_S = 0.005
+LIMIT_TC_S = 2e-4  # the default arm's fiber-limit time constant (2 x its 1e-4 s timestep)
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+RESOLUTIONS = {"coarse": CurveResolution(n_eps=128, n_p=10),
+               "default": CurveResolution(),
+               "fine": CurveResolution(n_eps=2048, n_p=200)}
+DEFAULT = (1e-4, "euler", "default")
+
+
+def schedule(n_muscles: int) -> np.ndarray:
+    """(holds, n_muscles) commanded pressures (kPa)."""
+    rng = np.random.default_rng(3)
+    return rng.uniform(0.0, 50.0, (round(DURATION_S / HOLD_S), n_muscles))
+
+
+def run(dt: float, integ: str, curves, cmds: np.ndarray, valve_tau_s: float = 0.05
+        ) -> tuple[np.ndarray, float, bool]:
+    """Tip samples (n, 3) m, wall seconds, and whether MuJoCo stayed finite and quiet."""
+    cfg = ArmConfig(timestep_s=dt, limit_timeconst_s=max(LIMIT_TC_S, 2 * dt))
+    arm = Arm(cfg, curves=curves, valve_tau_s=valve_tau_s)
+    arm.model.opt.integrator = INTEGRATORS[integ]
+    arm.reset()
+    per_sample = round(SAMPLE_S / dt)
+    per_hold = round(HOLD_S / SAMPLE_S)
+    out = np.empty((cmds.shape[0] * per_hold, 3))
+    t0 = time.perf_counter()
+    k = 0
+    for row in cmds:
+        arm.set_pressures(row)
+        for _ in range(per_hold):
+            arm.step(per_sample)
+            out[k] = arm.data.site_xpos[arm.tip_site_id]
+            k += 1
+    wall = time.perf_counter() - t0
+    ok = bool(np.all(np.isfinite(out))) and not any(
+        w.number for w in arm.data.warning)
+    return out, wall, ok
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer timesteps and integrators")
+    ap.add_argument("--repeat", type=int, default=1, help="wall-time repeats (median)")
+    ap.add_argument("--valve-tau", type=float, default=0.05,
+                    help="valve time constant (s), 0: ideal valves (the reference uses it too)")
+    args = ap.parse_args(argv)
+    cfg = ArmConfig()
+    table = cfg.force_lookup()
+    t0 = time.perf_counter()
+    curves = {name: arm_curves(table, cfg, res) for name, res in RESOLUTIONS.items()}
+    print(f"(curves built in {time.perf_counter() - t0:.1f} s)")
+    cmds = schedule(cfg.n_muscles)
+    vt = args.valve_tau
+    ref, ref_wall, ok = run(1e-5, "rk4", curves["fine"], cmds, vt)
+    assert ok, "the reference run failed"
+    rest = np.array([0.0, 0.0, -cfg.length_m])
+    excursion = float(np.max(np.linalg.norm(ref - rest, axis=1)))
+    print(f"valve time constant {vt:g} s; reference: dt 1e-5 s, rk4, fine curves; tip excursion {1e3 * excursion:.1f} mm, "
+          f"{ref_wall:.1f} s wall")
+    dts = [5e-5, 1e-4, 2.5e-4, 5e-4] if args.quick else [2e-5, 5e-5, 1e-4, 2.5e-4, 5e-4, 1e-3]
+    integs = ["euler", "rk4"] if args.quick else list(INTEGRATORS)
+    rows = []
+    check, _, _ = run(5e-6, "rk4", curves["fine"], cmds, vt)
+    e = float(np.max(np.linalg.norm(check - ref, axis=1)))
+    print(f"reference's own error (against dt 5e-6 s): {1e3 * e:.4f} mm "
+          f"({100 * e / excursion:.3f} %)")
+    for dt in dts:
+        for integ in integs:
+            for res in RESOLUTIONS:
+                if res != "default" and integ != "euler" and args.quick:
+                    continue
+                walls = []
+                for _ in range(max(1, args.repeat)):
+                    tips, wall, ok = run(dt, integ, curves[res], cmds, vt)
+                    walls.append(wall)
+                err = float(np.max(np.linalg.norm(tips - ref, axis=1))) if ok else np.inf
+                rows.append((dt, integ, res, float(np.median(walls)), err, ok))
+    base = next(r for r in rows if r[:3] == DEFAULT)
+    order = sorted(rows, key=lambda r: r[3])
+    best = np.inf
+    front = set()
+    for r in order:
+        if r[4] < best:
+            best = r[4]
+            front.add(r[:3])
+    print(f"\n{'dt (s)':>8} {'integrator':>12} {'curves':>8} {'wall (s)':>9} {'x default':>10} "
+          f"{'steps/s':>9} {'err (mm)':>9} {'err (%)':>8} {'frontier':>9}")
+    for r in sorted(rows, key=lambda r: (r[0], r[1], r[2])):
+        dt, integ, res, wall, err, ok = r
+        steps = DURATION_S / dt / wall
+        es = f"{1e3 * err:9.3f} {100 * err / excursion:8.2f}" if ok else f"{'unstable':>9} {'-':>8}"
+        mark = "*" if r[:3] in front else ""
+        note = "  <- today's default" if r[:3] == DEFAULT else ""
+        print(f"{dt:8.1e} {integ:>12} {res:>8} {wall:9.3f} {base[3] / wall:10.2f} {steps:9.0f} "
+              f"{es} {mark:>9}{note}")
+    within = [r for r in rows if r[5] and r[4] <= 0.02 * excursion]
+    if within:
+        pick = min(within, key=lambda r: r[3])
+        print(f"\nfastest within 2 % of the reference: dt {pick[0]:g} s, {pick[1]}, {pick[2]} "
+              f"curves: {pick[3]:.3f} s wall, {base[3] / pick[3]:.2f} x today's default speed, "
+              f"error {100 * pick[4] / excursion:.2f} %")
+    print("(frontier *: no faster configuration has a smaller error; "
+          "'x default': wall time of today's default / this one's)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
