@@ -13,6 +13,19 @@ that as a % of the reference tip's largest excursion from its rest position. Wal
 median of ``--repeat`` runs of the whole second (mj_step with the in-engine muscles); the load
 of the machine makes absolute figures noisy, the ratio to today's default in the same run less so.
 
+What it showed (load ~10 on 2 cores, one repeat) and the defaults chosen from it:
+
+- 50 ms valves: explicit Euler stays within 0.9 % of the reference up to dt = 1e-3 s; the error is
+  set by the curves (coarse 128 x 10: ~1 %, default 512 x 50: 0.29 %, fine 2048 x 200: 0.10 % at
+  dt = 1e-4 s) more than by dt. implicitfast matches Euler's error at no gain (the arm's springs
+  and dampers are joint-local), RK4 costs 4-5 x per step and is unstable from dt = 2.5e-4 s.
+- ideal valves (``--valve-tau 0``, a pressure step on a muscle at h_max: the stiff end of the
+  curve): Euler 1.0 % at dt = 1e-4 s, 3.3 % at 2.5e-4 s, 5.5 % at 5e-4 s, 13.6 % at 1e-3 s.
+- Defaults kept: dt = 1e-4 s, Euler, 512 x 50 curves, the largest timestep within 2 % of the
+  reference for both valve models (dt = 1e-3 s would be 10 x faster with 50 ms valves but
+  13.6 % off with ideal ones). Fine curves cut the error 3 x at no cost per step, but put 16 x
+  the curve data into the model (``models/arm.xml`` would grow from 0.5 MB to about 8 MB).
+
 Run: ``.venv/bin/python benchmarks/bench_arm_frontier.py [--quick] [--repeat N] [--valve-tau S]``
 (``--valve-tau 0``: ideal valves, the stiffest case: a step of pressure on a muscle at h_max).
 """

@@ -85,7 +85,8 @@ from ._spec import SOLIMP, new_spec, write_spec
 from .base import MuscleRobot, RobotConfig
 
 ARM_TIMESTEP_S = 1e-4
-"""Default physics timestep (s); see the timestep study in benchmarks/bench_arm.py."""
+"""Default physics timestep (s): the largest within 2 % of a converged reference on the tip's
+trajectory for both 50 ms and ideal valves (benchmarks/bench_arm_frontier.py)."""
 
 MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
