@@ -96,7 +96,9 @@ class ArmEnv(MuscleEnv):
       the relaxed tip position (0, 0, -L) and the reset's ``info["target_fallback"]`` is True.
     - ``"fixed"``: the target is ``target_m`` every episode.
 
-    ``reset(options={"target_m": (x, y, z)})`` sets the target of one episode instead. Then the
+    ``reset(options={"target_m": (x, y, z)})`` sets the target of one episode instead;
+    ``options={"physics": {...}}`` its physical parameters (domain randomisation, see
+    ``randomize``). Then the
     arm starts relaxed, straight and at rest, pressures 0, with uniform noise of amplitude
     ``reset_noise`` on its joints (slides in [-noise, 0] h_max, hinges in [-noise, noise] rad).
     Everything random comes from the env's seeded ``np_random``: the same seed and actions give
@@ -136,6 +138,7 @@ class ArmEnv(MuscleEnv):
     | valve_tau_s            | 0.05          | valve time constant (s), in [0, 10] |
     | stability              | "raise"       | the stability guard: "raise", "warn" or "off" (hpam_robot.actuation.stability) |
     | gas                    | None          | GasConfig (regulator command): the gas model (ISO 6358 valve into the muscle volume) instead of the first-order valve |
+    | randomize              | None          | domain randomisation: {name: (lo, hi)} of valve_tau_s, payload_kg (a mass on the tip plate), drawn at every reset (:mod:`hpam_robot.envs.randomization`) |
     | table_resolution       | None          | dict of ``get_table`` keys; None: the shipped default |
     | curve_resolution       | None          | :class:`CurveResolution` of the per-step lookup |
     | target_sampling        | "reachable"   | "reachable" or "fixed" |
@@ -179,6 +182,7 @@ class ArmEnv(MuscleEnv):
     config_arg = "arm_config"
     default_control_period_s = DEFAULT_CONTROL_PERIOD_S
     reset_option_keys = ("target_m",)
+    physics_params: ClassVar[dict[str, tuple[float, float]]] = {"valve_tau_s": (0.0, 10.0), "payload_kg": (0.0, 10.0)}
 
     def __init__(
         self,
@@ -191,6 +195,7 @@ class ArmEnv(MuscleEnv):
         valve_tau_s: float = 0.05,
         stability: str = "raise",
         gas: GasConfig | None = None,
+        randomize: dict | None = None,
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
         target_sampling: str = "reachable",
@@ -216,7 +221,7 @@ class ArmEnv(MuscleEnv):
         super().__init__(
             design=design, config=arm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
-            stability=stability, gas=gas,
+            stability=stability, gas=gas, randomize=randomize,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
             pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)
@@ -245,8 +250,6 @@ class ArmEnv(MuscleEnv):
         self.n = n = config.n_segments
         self.n_muscles = m = config.n_muscles
         self._h = config.h_max_m
-        self._plates = self.robot.plate_body_ids[1:]
-        self._tip = self.robot.tip_site_id
         self._settle_steps = max(1, round(self.target_settle_s / config.timestep_s))
 
         # --- spaces ---------------------------------------------------------------------------
@@ -261,6 +264,27 @@ class ArmEnv(MuscleEnv):
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._target = np.zeros(3) if self.fixed_target is None else self.fixed_target.copy()
         self._target_fallback = False
+        self.payload_kg = 0.0
+        self._robot_built()
+
+    def _robot_built(self) -> None:
+        self._plates = self.robot.plate_body_ids[1:]
+        self._tip = self.robot.tip_site_id
+        self._tip_plate = int(self.robot.plate_body_ids[-1])
+        self._tip_plate_mass_kg = float(self.model.body_mass[self._tip_plate])
+        self.payload_kg = 0.0
+
+    def _physics_now(self) -> dict[str, float]:
+        return {**super()._physics_now(), "payload_kg": float(self.payload_kg)}
+
+    def _set_physics_in_place(self, values: dict[str, float]) -> None:
+        """The payload: a point mass at the tip plate's centre of mass (its inertia unchanged),
+        then ``mj_setConst`` for the constants derived from the masses."""
+        payload = values["payload_kg"]
+        if payload != self.payload_kg:
+            self.model.body_mass[self._tip_plate] = self._tip_plate_mass_kg + payload
+            mujoco.mj_setConst(self.model, self.data)
+            self.payload_kg = payload
 
     def _camera(self) -> tuple[float, float, float]:
         return 2.2 * self.config.length_m + 0.1, 60.0, 8.0

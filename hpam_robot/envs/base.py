@@ -32,7 +32,7 @@ from hpam_core import MuscleDesign
 from ..actuation.bank import CurveResolution
 from ..actuation.pneumatics import GasConfig
 from ..robots.base import MuscleRobot, RobotConfig
-from . import _common
+from . import _common, randomization
 
 MUSCLE_EPS_RANGE = (-0.05, 0.95)
 """Contractions outside this range end an episode ("muscle_length"): a muscle stretched 5 % past
@@ -48,7 +48,15 @@ class MuscleEnv(gym.Env):
     """The constructor argument that takes a whole robot config (for error messages)."""
     default_control_period_s: ClassVar[float] = 0.02
     reset_option_keys: ClassVar[tuple[str, ...]] = ()
-    """The keys ``reset(options=...)`` accepts; any other raises ValueError."""
+    """The keys ``reset(options=...)`` accepts besides ``"physics"``; any other raises
+    ValueError."""
+    physics_params: ClassVar[dict[str, tuple[float, float]]] = {"valve_tau_s": (0.0, 10.0)}
+    """The physical parameters that domain randomisation may vary, with their allowed ranges
+    (closed): ``randomize`` (ranges drawn at every reset) and ``reset(options={"physics": ...})``
+    (values for one episode) take these names (see :mod:`hpam_robot.envs.randomization`)."""
+    config_physics: ClassVar[tuple[str, ...]] = ()
+    """Those of :attr:`physics_params` that are fields of the robot's config (a new value needs a
+    new model: the robot is rebuilt at reset)."""
 
     def __init__(
         self,
@@ -67,6 +75,7 @@ class MuscleEnv(gym.Env):
         height: int,
         stability: str = "raise",
         gas: GasConfig | None = None,
+        randomize: Mapping[str, Any] | None = None,
     ) -> None:
         ccls = self.robot_class.config_class
         if config is not None and not isinstance(config, ccls):
@@ -103,6 +112,12 @@ class MuscleEnv(gym.Env):
         self._curve_resolution = curve_resolution or CurveResolution()
         self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "render_fps": 1.0 / self.dt}
+        self.randomize = randomization.check_ranges(randomize, self.physics_params, "randomize")
+        if gas is not None and "valve_tau_s" in self.randomize:
+            raise ValueError("randomize: valve_tau_s is the first-order valve's; with a gas model "
+                             "(gas=...) it has no effect")
+        self.rebuilds = 0  # robots rebuilt at reset for new physics (domain randomisation)
+        self.physics: dict[str, float] = {}  # this episode's physical parameters
 
     # ---- the robot (the long work: table, curves, compiling) -----------------------------------
     def _build_robot(self) -> None:
@@ -118,12 +133,44 @@ class MuscleEnv(gym.Env):
         self.robot = cls(config, curves=curves, valve_tau_s=self.valve_tau_s,
                          stability=self.stability, gas=self.gas)
         self.model, self.data, self.bank = self.robot.model, self.robot.data, self.robot.bank
+        old = getattr(self, "_renderer", None)
+        if old is not None:
+            old.close()
         self.p_kpa_max = float(curves.p_kpa_max)
         self._command = np.zeros(self.robot.n_muscles)
         distance, azimuth, elevation = self._camera()
         self._renderer = _common.OffscreenRenderer(self.model, self.width, self.height,
                                                    distance=distance, azimuth=azimuth,
                                                    elevation=elevation)
+
+    # ---- physical parameters (domain randomisation) --------------------------------------------
+    def _physics_now(self) -> dict[str, float]:
+        """The current values of :attr:`physics_params` (config fields, the valve, in-place ones)."""
+        out = {name: float(getattr(self.config, name)) for name in self.config_physics}
+        out["valve_tau_s"] = float(self.valve_tau_s)
+        return out
+
+    def _set_physics(self, values: dict[str, float]) -> None:
+        """Make ``values`` (every name of :attr:`physics_params`) the robot's: a new config or
+        valve rebuilds the robot (model, curves from the cache, renderer), then
+        :meth:`_set_physics_in_place` sets what the model can take as it is."""
+        changes = {k: values[k] for k in self.config_physics
+                   if values[k] != getattr(self.config, k)}
+        tau = values["valve_tau_s"]
+        if changes or tau != self.valve_tau_s:
+            self.config = self.config.with_(**changes)  # ValueError naming the field
+            self.valve_tau_s = tau
+            self._build_robot()
+            self._robot_built()
+            self.rebuilds += 1
+        self._set_physics_in_place(values)
+        self.physics = dict(values)
+
+    def _robot_built(self) -> None:
+        """After a rebuild at reset: refresh what the subclass keeps of the robot (addresses)."""
+
+    def _set_physics_in_place(self, values: dict[str, float]) -> None:
+        """Set the parameters that need no new model (e.g. a payload mass)."""
 
     # ---- what a subclass supplies --------------------------------------------------------------
     def _camera(self) -> tuple[float, float, float]:
@@ -179,9 +226,9 @@ class MuscleEnv(gym.Env):
 
     def _check_options(self, options: dict | None) -> dict:
         options = options or {}
-        unknown = set(options) - set(self.reset_option_keys)
+        unknown = set(options) - set(self.reset_option_keys) - {"physics"}
         if unknown:
-            allowed = ", ".join(self.reset_option_keys) or "none"
+            allowed = ", ".join(("physics", *self.reset_option_keys))
             raise ValueError(f"reset options: unknown keys {sorted(unknown)}; allowed: {allowed}")
         return options
 
@@ -189,8 +236,18 @@ class MuscleEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         options = self._check_options(options)
+        if self.randomize or "physics" in options or self.physics:
+            if not self.physics:
+                self._nominal = self._physics_now()
+            values = randomization.draw(self.randomize, self.np_random)
+            values.update(randomization.check_values(options.get("physics"),
+                                                     self.physics_params, "options['physics']"))
+            self._set_physics({**self._nominal, **values})
         self._command[:] = 0.0
-        return self._reset_robot(options)
+        obs, info = self._reset_robot(options)
+        if self.physics:
+            info["physics"] = dict(self.physics)
+        return obs, info
 
     def step(self, action):
         cmd = self._command_from(action)

@@ -77,6 +77,10 @@ class MuscleVectorEnv(VectorEnv):
                 not 1 <= max_episode_steps <= 1e9):
             raise ValueError(f"max_episode_steps must be an integer in [1, 1e9] or None, got "
                              f"{max_episode_steps!r}")
+        if env_kwargs.get("randomize"):
+            raise ValueError("randomize: the native vector env steps one model for every world; "
+                             "for domain randomisation use gymnasium.make_vec(..., "
+                             "vectorization_mode='sync') (or 'async')")
         if env_kwargs.get("render_mode") is not None:
             raise ValueError("render_mode: the vector env does not render; use a single env")
         self.num_envs = int(num_envs)
@@ -132,6 +136,9 @@ class MuscleVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: a list of {self.num_envs} seeds, got {len(seeds)}")
         options = dict(options or {})
+        if "physics" in options:
+            raise ValueError("options['physics']: the native vector env steps one model for every "
+                             "world; use vectorization_mode='sync' for domain randomisation")
         mask = options.pop("reset_mask", None)
         if mask is None:
             mask = np.ones(self.num_envs, dtype=np.bool_)

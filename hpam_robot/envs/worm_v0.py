@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -95,8 +95,9 @@ class WormEnv(MuscleEnv):
 
     Relaxed and at rest, pressures 0, then each muscle compressed by a uniform random amount in
     [0, ``reset_noise_m``] m (the lid extensions; from the env's seeded ``np_random``). The same
-    seed and the same actions give bit-identical observations. ``reset`` takes no options (any
-    key raises ValueError).
+    seed and the same actions give bit-identical observations. ``reset(options={"physics":
+    {...}})`` sets physical parameters for one episode (domain randomisation, see ``randomize``);
+    any other key raises ValueError.
 
     ## Episode End
 
@@ -137,6 +138,7 @@ class WormEnv(MuscleEnv):
     | valve_tau_s              | 0.05           | valve time constant (s), in [0, 10] |
     | stability                | "raise"        | the stability guard: "raise", "warn" or "off" (hpam_robot.actuation.stability) |
     | gas                      | None           | GasConfig (regulator command): the gas model (ISO 6358 valve into the muscle volume) instead of the first-order valve |
+    | randomize                | None           | domain randomisation: {name: (lo, hi)} of friction, floor_friction, pipe_radius_m, valve_tau_s, drawn at every reset (:mod:`hpam_robot.envs.randomization`) |
     | table_resolution         | None           | dict of ``get_table`` keys (p_kpa_max, n_p, n_eps, p_scale_kpa); None: the shipped default |
     | curve_resolution         | None           | :class:`CurveResolution` of the per-step lookup |
     | forward_reward_weight    | 1.0            | in [0, 1e6] |
@@ -171,6 +173,9 @@ class WormEnv(MuscleEnv):
     robot_class = Worm
     config_arg = "worm_config"
     default_control_period_s = DEFAULT_CONTROL_PERIOD_S
+    physics_params: ClassVar[dict[str, tuple[float, float]]] = {"friction": (0.0, 3.0), "floor_friction": (0.0, 3.0),
+                      "pipe_radius_m": (0.0, 1.0), "valve_tau_s": (0.0, 10.0)}
+    config_physics: ClassVar[tuple[str, ...]] = ("friction", "floor_friction", "pipe_radius_m")
 
     def __init__(
         self,
@@ -187,6 +192,7 @@ class WormEnv(MuscleEnv):
         valve_tau_s: float = 0.05,
         stability: str = "raise",
         gas: GasConfig | None = None,
+        randomize: dict | None = None,
         table_resolution: dict | None = None,
         curve_resolution: CurveResolution | None = None,
         forward_reward_weight: float = 1.0,
@@ -209,7 +215,7 @@ class WormEnv(MuscleEnv):
         super().__init__(
             design=design, config=worm_config, changes=changes,
             control_period_s=control_period_s, frame_skip=frame_skip, valve_tau_s=valve_tau_s,
-            stability=stability, gas=gas,
+            stability=stability, gas=gas, randomize=randomize,
             table_resolution=table_resolution, curve_resolution=curve_resolution,
             pressure_cost_weight=pressure_cost_weight,
             render_mode=render_mode, width=width, height=height)
@@ -245,6 +251,9 @@ class WormEnv(MuscleEnv):
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
         self._x_c = 0.0
         self._x, self._vx = self._lids()
+
+    def _robot_built(self) -> None:
+        self._lid_qadr, self._lid_dadr = self.robot.lid_qpos_adr, self.robot.lid_dof_adr
 
     def _camera(self) -> tuple[float, float, float]:
         return 0.9 * self.config.body_length_m + 0.15, 90.0, -25.0

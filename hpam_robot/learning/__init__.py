@@ -1,0 +1,16 @@
+"""Training policies on the hpam envs (the top layer: it uses envs and recording).
+
+- :mod:`.sb3_vec`: a Gymnasium vector env seen through stable-baselines3's ``VecEnv`` interface
+  (the autoreset translation), importable without stable-baselines3 or torch;
+- :mod:`.runs`: a training run's directory (config and seeds, the training curve as CSV and PNG,
+  the evaluation table).
+
+stable-baselines3 and torch come with the optional extra ``rl`` (``pip install -e '.[rl]'``);
+nothing here imports them at module level.
+"""
+
+RL_INSTALL_HINT = ("this needs the optional extra 'rl' (stable-baselines3 and the CPU build of "
+                   "torch). Install it with\n    .venv/bin/pip install -e '.[rl]'\n"
+                   "(or: make bench-rl, which installs it and runs the trainings)")
+
+__all__ = ["RL_INSTALL_HINT"]
