@@ -42,6 +42,27 @@ ENGINES = (("serial", "serial", 1), ("process pool x2", "process", 2),
            ("Dask LocalCluster x1", "dask", 1), ("Dask LocalCluster x2", "dask", 2))
 
 
+def _proc_cpu(pid: int) -> float:
+    """utime + stime (s) of a live process, from /proc (Linux)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def worker_pids(ex) -> list[int]:
+    if ex.engine == "serial":
+        return []
+    if ex.engine == "process":
+        return list(ex._processes)  # the pool's worker processes
+    return list(ex.client.run(os.getpid).values())
+
+
+def cpu_now(ex) -> tuple[float, float]:
+    """(CPU s of the workers, CPU s of this process: the client, and LocalCluster's scheduler)."""
+    me = sum(os.times()[:2])
+    return sum(_proc_cpu(p) for p in worker_pids(ex)), me
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=240, help="designs per engine")
@@ -67,27 +88,39 @@ def main() -> int:
             build_map(designs[:2 * workers], spec, executor=ex, cache_dir=False)  # warm-up
             executors[name] = (ex, time.perf_counter() - t0)
         best = {name: float("inf") for name in executors}
+        cpu = {name: (float("inf"), float("inf")) for name in executors}
         for rep in range(args.repeat):  # interleaved, best of: the others' load comes and goes
             for name, (ex, _) in executors.items():
+                w0, c0 = cpu_now(ex)
                 t1 = time.perf_counter()
                 maps[name] = build_map(designs, spec, executor=ex, cache_dir=False,
                                        batch=args.batch)
                 dt = time.perf_counter() - t1
+                w1, c1 = cpu_now(ex)
                 best[name] = min(best[name], dt)
+                cpu[name] = min(cpu[name], (w1 - w0, c1 - c0))
                 print(f"  run {rep + 1} {name}: {dt:.2f} s (load {load()})", flush=True)
     for name, (ex, t_start) in executors.items():
         m, dt = maps[name], best[name]
         failed = int((~m.columns["ok"]).sum())
-        rows.append([name, dt, args.n / dt, m.meta["solves"] / dt, t_start, failed])
+        w, c = cpu[name]
+        busy = w + c if ex.engine == "serial" else w  # CPU seconds that did the solves
+        ideal = (1 if ex.engine == "serial" else m.meta["workers"]) * args.n / busy
+        rows.append([name, dt, args.n / dt, m.meta["solves"] / dt, t_start, failed,
+                     1e3 * busy / args.n, 1e3 * c / args.n, ideal])
     base_rate = rows[0][2]
     for r in rows:
         r.insert(3, r[2] / base_rate)
     print(format_table(["engine", "seconds", "designs/s", "x serial", "solves/s", "start s",
-                        "failed rows"], rows))
+                        "failed rows", "worker ms/des", "client ms/des", "idle des/s"], rows))
+    print("worker ms/des: CPU time of the solving processes per design (serial: this process); "
+          "client ms/des: this process's CPU (client, LocalCluster scheduler); idle des/s: "
+          "workers / worker CPU per design, the rate with a core per worker to itself")
     same = all(m.equals(maps["serial"]) for m in maps.values())
     d1, d2 = rows[2][2], rows[3][2]
-    print(f"Dask 2 workers / 1 worker: {d2 / d1:.2f}x (target >= 1.8); all engines' maps "
-          f"identical: {same}")
+    i1, i2 = rows[2][-1], rows[3][-1]
+    print(f"Dask 2 workers / 1 worker: {d2 / d1:.2f}x wall (target >= 1.8), {i2 / i1:.2f}x by "
+          f"CPU time per design; all engines' maps identical: {same}")
     print(f"load average after: {load()}")
 
     if not args.skip_large:

@@ -109,6 +109,7 @@ def open_executor(
                     dashboard_address="127.0.0.1:0", silence_logs=40))
                 client = stack.enter_context(Client(cluster))
             ex = client.get_executor(pure=False)
+            ex.client = client  # for callers that want the cluster (e.g. its workers' pids)
         ex.engine = kind
         ex.workers = n
         yield ex
