@@ -45,6 +45,24 @@ def _integrals(r0: float, R: float, b: float) -> tuple[float, float]:
     return 2.0 * length, 2.0 * height
 
 
+def profile_mm(r0: float, R: float, b: float) -> tuple[float, float, float]:
+    """(length, height, volume) of the loaded straight-fiber meridian from r0 to R and back (mm,
+    mm, mm^3), load parameter b (mm^2): V = 2 int pi r^2 (dz/ds)(ds/dr) dr, with the same
+    algebraic weight as the length and height."""
+    c = R * R + b
+
+    def gv(r):
+        g = c / math.sqrt((R + r) * (R * R + r * r + 2.0 * b))
+        return math.pi * r * r * g * (r * r + b) / c
+
+    w = {"weight": "alg", "wvar": (0.0, -0.5)}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", integrate.IntegrationWarning)
+        vol = integrate.quad(gv, r0, R, **w, **_QUAD)[0]
+    length, height = _integrals(r0, R, b)
+    return length, height, 2.0 * vol
+
+
 def _check_ratio(h_over_r: float) -> float:
     x = float(h_over_r)
     if not math.isfinite(x) or x <= 0.0:

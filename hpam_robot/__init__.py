@@ -12,7 +12,14 @@ from .actuation.plugin import load as _load_plugin
 
 _load_plugin()  # registers the in-engine actuator "hpam.muscle" (the package's own library, once)
 
-from .actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from .actuation.bank import (
+    AuxOutput,
+    CurveResolution,
+    ForceLookup,
+    MuscleBank,
+    MuscleCurves,
+    MuscleModel,
+)
 from .analysis.locomotion import GaitSummary, Trajectory, simulate, summarize
 from .control.gait import TravellingWave
 from .robots.arm import Arm, ArmConfig, arm_curves
@@ -27,6 +34,7 @@ __all__ = [
     "GaitSummary",
     "MuscleBank",
     "MuscleCurves",
+    "MuscleModel",
     "Trajectory",
     "TravellingWave",
     "Worm",

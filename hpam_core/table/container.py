@@ -221,6 +221,16 @@ class ForceTable:
             return F.reshape(shape), dF.reshape(shape), v[:, 1, 0].reshape(shape)
         return F, dF, v[:, 1, 0]
 
+    @property
+    def r_mm(self) -> float:
+        """End (lid) radius of the design, mm (the :class:`hpam_core.muscles.MuscleModel` geometry)."""
+        return self.design.r_mm
+
+    @property
+    def h_max_mm(self) -> float:
+        """Relaxed height of the design, mm."""
+        return self.design.h_max_mm
+
     def force_n(self, eps, p_kpa) -> np.ndarray:
         """F in N only (see :meth:`lookup`)."""
         return self.lookup(eps, p_kpa)[0]

@@ -7,10 +7,11 @@ the package): loading it and wiring a spec's actuators to it; :mod:`.engine`: :c
 the bank's interface on such a model.
 """
 
-from .bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves
+from .bank import AuxOutput, CurveResolution, ForceLookup, MuscleBank, MuscleCurves, MuscleModel
 
 ACTUATIONS = ("engine", "numpy")
 """How a robot runs its muscles: "engine", inside mj_step (:mod:`.plugin`, :mod:`.engine`), or
 "numpy", the reference :class:`MuscleBank` between mj_step1 and mj_step2."""
 
-__all__ = ["ACTUATIONS", "AuxOutput", "CurveResolution", "ForceLookup", "MuscleBank", "MuscleCurves"]
+__all__ = ["ACTUATIONS", "AuxOutput", "CurveResolution", "ForceLookup", "MuscleBank", "MuscleCurves",
+           "MuscleModel"]

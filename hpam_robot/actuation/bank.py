@@ -46,28 +46,14 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from hpam_core.muscles import ForceLookup, MuscleModel
+
 from .. import units
-
-
-@runtime_checkable
-class ForceLookup(Protocol):
-    """What the actuator layer needs from a force table (:class:`hpam_core.table.ForceTable`).
-
-    ``lookup(eps, p_kpa)`` takes broadcastable arrays of contraction (dimensionless) and pressure
-    (kPa) and returns ``(force_n, dforce_deps, r_max_mm)`` arrays of the broadcast shape, with
-    F = 0 for eps >= eps_max(p) and F = 0, r_max = r at p = 0.
-    """
-
-    p_kpa_max: float
-
-    def lookup(self, eps, p_kpa) -> tuple[NDArray, NDArray, NDArray]: ...
-
 
 FieldFn = Callable[[NDArray, NDArray, NDArray, NDArray], NDArray]
 """An auxiliary curve: ``fn(eps, p_kpa, force_n, r_max_m) -> value`` on broadcast grids."""
@@ -542,6 +528,7 @@ __all__ = [
     "ForceLookup",
     "MuscleBank",
     "MuscleCurves",
+    "MuscleModel",
     "TendonReadouts",
     "bilinear",
 ]
