@@ -11,6 +11,9 @@ Sections
             axial compliance only), force at eps = 0.1 and eps_max; error ratio per decade.
   pipe      confinement: Table 1 design at 50 kPa in pipes of radius R: stroke (eps_max) and the
             wall's normal force (the anchoring load) at eps_max and at fixed eps.
+  tables    confined force tables (ForceTable.build with options pipe_radius_mm; 6 pressures x
+            8 or 24 contractions to 100 kPa): eps_max and the wall force from the table at 50 kPa
+            (an off-node pressure) against direct solves, per pipe radius.
   area      the p x area check: alpha = 0, t = 0, no bending, free height in a pipe: the wall
             force against p times the contact area of the exact straight-fiber solution (two free
             arcs of equator radius R plus a cylinder), and against the discrete contact extent,
@@ -114,7 +117,7 @@ def exact_contact_length(d: MuscleDesign, R: float) -> float:
     return d.fiber_length_mm - 2 * la
 
 
-def area(ns=(30, 60, 120, 240)) -> None:
+def area(ns=(30, 60, 120, 240, 480)) -> None:
     R = 12.0
     print(f"\n## p x area: alpha = 0, t = 0, no bending, r = 10, h_max = 40 mm, pipe R = {R} mm, "
           f"{P_KPA:g} kPa, free height")
@@ -135,7 +138,37 @@ def area(ns=(30, 60, 120, 240)) -> None:
               f"{dt:7.2f}")
 
 
-SECTIONS = {"rest": rest, "stiff": stiff, "pipe": pipe, "area": area}
+def tables() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hpam_core.table import ForceTable
+
+    d = preset("table1-a60")
+    free = solve(d, P_KPA)
+    print(f"\n## confined tables: Table 1 a60, n_p = 6, n_eps = 8, p <= 100 kPa; lookups at "
+          f"{P_KPA:g} kPa (off the nodes) against direct solves")
+    print(f"{'R mm':>6} {'n_eps':>5} {'build s':>8} {'eps_max tab':>11} {'direct':>8} {'eps':>7} "
+          f"{'wall N tab':>10} {'direct':>8} {'rel err':>8} {'F N tab':>8} {'direct':>8}")
+    for R, n_eps in ((free.r_max_mm + 1.0, 8), (30.0, 8), (30.0, 24), (28.0, 8), (28.0, 24),
+                     (26.5, 8), (26.5, 24)):
+        t = time.perf_counter()
+        with ThreadPoolExecutor(1) as ex:
+            tb = ForceTable.build(d, n_p=6, n_eps=n_eps, p_kpa_max=100.0, executor=ex,
+                                  options={"pipe_radius_mm": R})
+        dt = time.perf_counter() - t
+        rm = solve(d, P_KPA, options={"pipe_radius_mm": R})
+        for frac in (0.5, 0.9, 1.0):
+            eps = frac * rm.eps
+            r = rm if frac == 1.0 else solve(d, P_KPA, eps=eps, options={"pipe_radius_mm": R})
+            w = float(tb.wall_force_n(eps, P_KPA))
+            err = f"{w / r.wall_force_n - 1:8.1e}" if r.wall_force_n > 0 else f"{'-':>8}"
+            head = (f"{R:6.2f} {n_eps:5d} {dt:8.1f} {float(tb.eps_max(P_KPA)):11.4f} "
+                    f"{rm.eps:8.4f}" if frac == 0.5 else f"{'':>6} {'':>5} {'':>8} {'':>11} {'':>8}")
+            print(f"{head} {eps:7.4f} {w:10.2f} {r.wall_force_n:8.2f} {err} "
+                  f"{float(tb.force_n(eps, P_KPA)):8.2f} {r.force_n:8.2f}")
+
+
+SECTIONS = {"rest": rest, "stiff": stiff, "pipe": pipe, "tables": tables, "area": area}
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

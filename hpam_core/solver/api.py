@@ -271,6 +271,28 @@ def _solve_extended(design: MuscleDesign, p: float, h: float | None, method: str
     plain = replace(opts, fiber_compliance=False, pipe_radius_mm=None)
     active: list = []
     nfev = 0
+    if not opts.fiber_compliance:
+        # a pipe only: where the free shape fits inside, it is the answer (the wall carries
+        # nothing; near rest the plain solver's own safeguards apply)
+        free = _solve(design, p, h, method, x0, plain)
+        if free.success and np.max(np.hypot(free.joints[:, 0], free.joints[:, 1])) <= R:
+            return replace(free, pipe_radius_mm=R, wall_force_n=0.0, wall_joints=(),
+                           wall_multipliers=np.zeros(0))
+        nfev = free.nfev
+    if x0 is None and design.n_joints >= COARSE_START_MIN_N:
+        # nested iteration, as the plain solve: the coarse extended solution, resampled, has
+        # its wall contacts in place (from the unconfined shape the active set grows a few
+        # joints per round: 192 iterations at N = 240 in bench_extended's area section)
+        coarse = _solve_extended(design.with_(n_joints=COARSE_N), p, h, method, None,
+                                 replace(opts, eig=False))
+        if coarse.success:
+            x0, nfev = resample_chain(coarse.joints, design.n_joints), nfev + coarse.nfev
+            if R is not None:  # the spline may overshoot the wall between coarse contacts
+                rad = np.hypot(x0[:, 0], x0[:, 1])
+                out = rad > R
+                x0[out, :2] *= (R / rad[out])[:, None]
+    if x0 is None and not opts.fiber_compliance and free.success:
+        x0, active = free.joints, list(free.active_bounds)
     if x0 is None:
         hb = h
         if h is not None and h > design.h_max_mm * (1.0 - REST_START_EPS):

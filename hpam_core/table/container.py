@@ -122,7 +122,7 @@ class ForceTable:
         set_(self, "_v_c", np.ascontiguousarray(flat(bicubic_coefficients(self.volume_nodes))))
         if self.wall_force_nodes is not None:
             set_(self, "_w_c", np.ascontiguousarray(
-                flat(bicubic_coefficients(self.wall_force_nodes))))
+                flat(bicubic_coefficients(self.wall_force_nodes, monotone=True))))
 
     # ---- resolution ----------------------------------------------------------------------------
     @property
@@ -243,13 +243,15 @@ class ForceTable:
 
     def wall_force_n(self, eps, p_kpa) -> np.ndarray:
         """The pipe wall's normal force on the muscle (N) at (eps, p_kpa), broadcast shape; same
-        clamping as lookup. ValueError for a table built without a pipe."""
+        clamping as lookup; interpolated by monotone cubics (as r_max), >= 0. ValueError for a table built without a pipe."""
         if self.wall_force_nodes is None:
             raise ValueError("this table was built without a pipe (no wall force): build it "
                              "with options={'pipe_radius_mm': R}")
         shape, e, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
         S = s[:, None] ** _POW
-        return np.einsum("kab,ka,kb->k", self._w_c[k], S, T).reshape(shape)
+        # monotone cubics (the contact starts with a kink in eps), and never a pull
+        w = np.einsum("kab,ka,kb->k", self._w_c[k], S, T).reshape(shape)
+        return np.maximum(w, 0.0)
 
     @property
     def pipe_radius_mm(self) -> float | None:
