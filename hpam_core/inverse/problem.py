@@ -78,15 +78,16 @@ class ForceTarget:
 class Limits:
     """Size and pressure limits, and the ranges of the design variables (see module doc)."""
 
-    r_max_mm: float = 30.0
-    h_max_mm: float = 60.0
-    p_kpa_max: float = 50.0
-    r_min_mm: float = 10.0
+    # defaults: a muscle about the size of the Table 1 prototype (r = 25, h_max = 50 mm, 50 kPa)
+    r_max_mm: float = 30.0  # largest radius, lids and bulge
+    h_max_mm: float = 60.0  # largest relaxed height
+    p_kpa_max: float = 50.0  # the supply; the paper's highest test pressure
+    r_min_mm: float = 10.0  # smallest end radius (the paper's Figs. 10-12 muscles)
     h_min_mm: float = 10.0
-    alpha_deg: tuple[float, float] = (0.0, 150.0)
-    t_mm: tuple[float, float] = (0.0, 2.0)
-    fiber_diameter_mm: tuple[float, float] = (0.05, 0.15)
-    n_fibers: tuple[int, ...] = (30, 60, 90)
+    alpha_deg: tuple[float, float] = (0.0, 150.0)  # Figs. 10-11 span 0-165; snowman shapes beyond
+    t_mm: tuple[float, float] = (0.0, 2.0)  # Table 1: 1 mm
+    fiber_diameter_mm: tuple[float, float] = (0.05, 0.15)  # Table 1: 0.075 mm
+    n_fibers: tuple[int, ...] = (30, 60, 90)  # Table 1: 60
 
     def __post_init__(self) -> None:
         s = object.__setattr__
