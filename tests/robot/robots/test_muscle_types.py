@@ -1,10 +1,17 @@
 """Every muscle type of hpam_core.muscles drops into the worm and the arm by config: the model
 takes its geometry and the muscles pull with its force."""
 
+import functools
+
 import numpy as np
 import pytest
 
-from hpam_core.muscles import ChouHannafordMuscle, StraightFiberMuscle
+from hpam_core.muscles import (
+    ChouHannafordMuscle,
+    McKibbenDesign,
+    StraightFiberMuscle,
+    mckibben_muscle,
+)
 from hpam_robot.actuation.bank import CurveResolution
 from hpam_robot.robots.arm import Arm, ArmConfig
 from hpam_robot.robots.worm import Worm, WormConfig
@@ -13,6 +20,9 @@ TYPES = {  # name -> (muscle, a timestep the stability guard accepts)
     # no rubber: F ~ eps^-1/2 down to the curves' eps_floor, 1.6e6 N/m at 100 kPa on the worm
     "straight-fiber": (lambda: StraightFiberMuscle(r_mm=25.0, h_max_mm=50.0), 1e-5),
     "chou-hannaford": (lambda: ChouHannafordMuscle(r_mm=25.0, h_max_mm=50.0), 5e-5),
+    # coarse (15 meridian nodes, 3 x 9 table nodes: ~1 s to build); 8e5 N/m near eps = 0
+    "mckibben": (functools.cache(lambda: mckibben_muscle(McKibbenDesign(n_nodes=15), n_p=3,
+                                                         n_s=9)), 2e-5),
 }
 ROBOTS = {"worm": (Worm, WormConfig, {"n_muscles": 3}), "arm": (Arm, ArmConfig, {"n_segments": 2})}
 
