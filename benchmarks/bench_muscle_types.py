@@ -1,0 +1,150 @@
+"""Muscle types side by side (issue 15): the McKibben with end effects against Chou-Hannaford,
+the paper's short McKibben, and the h-PAM / straight-fiber / McKibben comparison.
+
+    python benchmarks/bench_muscle_types.py                    # all sections
+    python benchmarks/bench_muscle_types.py --section paper
+
+Sections
+  ch       McKibben with end effects (t = 0) against the Chou-Hannaford cylinder: force at
+           eps = 0.05 and 0.1, 50 kPa, r = 25 mm, 25 deg, against length h / D; and the
+           meridian-mesh convergence at h = 50 mm.
+  paper    the paper's McKibben (Section IV-B: 50 x 50 mm, braid 25 deg from the axis,
+           natural rubber 1 mm, 5.5 mm MDF lids): free contraction at 50 kPa with the braid
+           over the whole 50 mm and with 2 x 5.5 mm of it taken by the lids, beside the
+           measured 6.0 %; sensitivity to the inputs the paper does not give.
+  compare  at 50 kPa, equal size (r = 25, h = 50 mm): the h-PAM of Table 1 (alpha = 60, shipped
+           table), the straight-fiber muscle, Chou-Hannaford, the McKibben with end effects:
+           free contraction, force at eps = 0.01, radial expansion at eps_max, volumes, free air
+           per stroke; beside the paper's measured 15.1 % and 6.0 %.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hpam_core import preset
+from hpam_core.design import OgdenMaterial
+from hpam_core.muscles import ChouHannafordMuscle, StraightFiberMuscle
+from hpam_core.muscles.mckibben import (
+    NATURAL_RUBBER,
+    McKibbenDesign,
+    force_curve,
+    free_contraction,
+)
+from hpam_core.table import get_table
+
+P_KPA = 50.0
+P_ATM_KPA = 101.325
+
+
+def section_ch() -> None:
+    print("== McKibben with end effects (t = 0) vs Chou-Hannaford, 50 kPa, r = 25 mm, 25 deg")
+    print(f"{'h/D':>5} {'M':>4} {'eps':>5} {'F model N':>10} {'F CH N':>9} {'rel err':>8} "
+          f"{'r_mid/R_CH':>10} {'s':>5}  status")
+    for hd in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0):
+        h = 50.0 * hd
+        M = int(0.4 * h) + 21
+        d = McKibbenDesign(h_mm=h, t_mm=0.0, n_nodes=M)
+        ch = ChouHannafordMuscle(25.0, h, 25.0)
+        t0 = time.process_time()
+        try:
+            sts = force_curve(d, P_KPA, [0.02, 0.05, 0.1])
+        except RuntimeError as e:
+            print(f"{hd:5.1f} {M:4d}   -- not converged: {str(e)[:90]}")
+            continue
+        dt = time.process_time() - t0
+        for st in sts[1:]:
+            e = 1.0 - st.h_mm / h
+            Fc, _, Rc = (float(v) for v in ch.lookup(e, P_KPA))
+            print(f"{hd:5.1f} {M:4d} {e:5.2f} {st.force_n:10.2f} {Fc:9.2f} "
+                  f"{st.force_n / Fc - 1:8.3f} {st.r_mm[M // 2] / Rc:10.3f} {dt:5.1f}  ok")
+    print("mesh at h = 50 mm, t = 0, eps = 0.05 (M meridian nodes):")
+    ref = None
+    for M in (81, 11, 21, 41):
+        st = force_curve(McKibbenDesign(t_mm=0.0, n_nodes=M), P_KPA, [0.02, 0.05])[-1]
+        if ref is None:
+            ref = st.force_n
+            print(f"  M = {M:3d}: F = {st.force_n:.4f} N (reference)")
+        else:
+            print(f"  M = {M:3d}: F = {st.force_n:.4f} N, rel. diff {st.force_n / ref - 1:+.2e}")
+
+
+def _free_overall(d: McKibbenDesign) -> tuple[float, float]:
+    e = free_contraction(d, P_KPA)
+    return e, e * d.h_mm / d.overall_mm
+
+
+def section_paper() -> None:
+    print("== the paper's McKibben: free contraction at 50 kPa (measured 6.0 %, 3.0 mm of 50)")
+    ch = ChouHannafordMuscle(25.0, 50.0, 25.0)
+    print(f"Chou-Hannaford (no ends, no rubber): {100 * ch.eps_max_value:.1f} %")
+    print(f"{'case':44} {'braid eps %':>11} {'overall %':>9} {'mm':>6}")
+    base = McKibbenDesign()
+    cases = [
+        ("braid over 50 mm, lids outside (nominal)", base),
+        ("braid 39 mm + 2 x 5.5 mm lids (overall 50)", McKibbenDesign(h_mm=39.0, lid_mm=5.5)),
+        ("t = 0 (no rubber), 50 mm", McKibbenDesign(t_mm=0.0)),
+        ("rubber modulus x 0.5", McKibbenDesign(ogden=_scaled(0.5))),
+        ("rubber modulus x 2", McKibbenDesign(ogden=_scaled(2.0))),
+        ("t = 1.5 mm", McKibbenDesign(t_mm=1.5)),
+        ("theta0 = 20 deg", McKibbenDesign(theta0_deg=20.0)),
+        ("theta0 = 30 deg", McKibbenDesign(theta0_deg=30.0)),
+        ("r = 24.5 mm (braid on the tube's mid-wall)", McKibbenDesign(r_mm=24.5)),
+        ("mesh M = 81", McKibbenDesign(n_nodes=81)),
+    ]
+    for name, d in cases:
+        e, eo = _free_overall(d)
+        print(f"{name:44} {100 * e:11.2f} {100 * eo:9.2f} {eo * d.overall_mm:6.2f}")
+    print("measured (paper): overall 6.0 % (3.0 mm)")
+
+
+def _scaled(k: float) -> OgdenMaterial:
+    return OgdenMaterial(mu_mpa=tuple(k * m for m in NATURAL_RUBBER.mu_mpa),
+                         alpha=NATURAL_RUBBER.alpha)
+
+
+def section_compare() -> None:
+    print("== side by side at 50 kPa, r = 25 mm, h = 50 mm")
+    from hpam_core.muscles import mckibben_muscle
+
+    types = {
+        "h-PAM Table 1 (a60)": get_table(preset("table1-a60")),
+        "straight fiber (a0, t0)": StraightFiberMuscle(25.0, 50.0),
+        "Chou-Hannaford 25 deg": ChouHannafordMuscle(25.0, 50.0, 25.0),
+        "McKibben + ends, 25 deg": mckibben_muscle(McKibbenDesign(n_nodes=31), n_p=4, n_s=17),
+    }
+    measured = {"h-PAM Table 1 (a60)": "15.1", "McKibben + ends, 25 deg": "6.0"}
+    print(f"{'type':26} {'eps_max %':>9} {'meas %':>6} {'F(0.01) N':>9} {'r_max/r':>7} "
+          f"{'V0 cm3':>7} {'Vmax cm3':>8} {'air/stroke L':>12}")
+    for name, m in types.items():
+        em = float(m.eps_max(P_KPA))
+        F = float(m.lookup(0.01, P_KPA)[0])
+        R = float(m.lookup(em * 0.999, P_KPA)[2])
+        V0 = float(m.volume_mm3(0.0, P_KPA))  # the relaxed shape (fibers taut at eps = 0)
+        Vm = float(m.volume_mm3(em * 0.999, P_KPA))
+        air = ((P_KPA + P_ATM_KPA) * Vm - P_ATM_KPA * V0) / P_ATM_KPA * 1e-6  # free air, L
+        print(f"{name:26} {100 * em:9.2f} {measured.get(name, '-'):>6} {F:9.1f} "
+              f"{R / 25.0:7.3f} {V0 * 1e-3:7.1f} {Vm * 1e-3:8.1f} {air:12.3f}")
+    print("air/stroke: free air (at 101.325 kPa) to fill from the relaxed shape at 0 kPa to "
+          "eps_max at 50 kPa")
+
+
+SECTIONS = {"ch": section_ch, "paper": section_paper, "compare": section_compare}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--section", choices=sorted(SECTIONS))
+    a = ap.parse_args()
+    for name, fn in SECTIONS.items():
+        if a.section in (None, name):
+            fn()
+            print()
+
+
+if __name__ == "__main__":
+    np.set_printoptions(precision=4)
+    main()
