@@ -16,6 +16,8 @@ Sections
            table), the straight-fiber muscle, Chou-Hannaford, the McKibben with end effects:
            free contraction, force at eps = 0.01, radial expansion at eps_max, volumes, free air
            per stroke; beside the paper's measured 15.1 % and 6.0 %.
+  calibrate the paper's data set (one point, one parameter at a time) and a synthetic lab curve
+           with held-out points: fitted values, 95 % intervals, residuals before and after.
 """
 
 from __future__ import annotations
@@ -132,7 +134,52 @@ def section_compare() -> None:
           "eps_max at 50 kPa")
 
 
-SECTIONS = {"ch": section_ch, "paper": section_paper, "compare": section_compare}
+def section_calibrate() -> None:
+    from hpam_core.calibration import PAPER_HPAM, Measurement, apply, calibrate, predict
+
+    base = preset("table1-a60")
+    print("== calibration, the paper's data set (15.1 % free contraction at 50 kPa, sigma 0.5 %)")
+    print("one point: one parameter. The 184 N initial force (F at eps = 0) is infinite for")
+    print("inextensible fibers; it needs the fiber-compliance model (no exact sensitivities yet).")
+    print(f"{'parameter':14} {'start':>8} {'fitted':>9} {'95 % CI':>21} {'r before':>9} "
+          f"{'r after':>9}  message")
+    for name in ("ogden_scale", "t_mm", "alpha_deg"):
+        t0 = time.process_time()
+        try:
+            c = calibrate(base, PAPER_HPAM, [name])
+        except (RuntimeError, ValueError) as e:
+            print(f"{name:14} failed: {str(e)[:80]}")
+            continue
+        start = 1.0 if name == "ogden_scale" else getattr(base, name)
+        lo, hi = c.ci95[0]
+        print(f"{name:14} {start:8.3f} {c.values[0]:9.4f} [{lo:9.4f}, {hi:9.4f}] "
+              f"{c.residuals_before[0]:9.3f} {c.residuals_after[0]:9.1e}  {c.message[:24]}"
+              f" ({time.process_time() - t0:.1f} s CPU)")
+    print()
+    print("== calibration on a synthetic lab curve (the model at ogden_scale 1.6, alpha 56 deg,")
+    print("   force +-1 N and eps +-0.2 % noise, seed 0; 2 held-out points)")
+    true = apply(base, {"ogden_scale": 1.6, "alpha_deg": 56.0})
+    rng = np.random.default_rng(0)
+    pts = [(20.0, 0.0, None, False), (50.0, 0.0, None, False), (30.0, 0.05, 1.0, False),
+           (50.0, 0.08, 1.0, False), (50.0, 0.12, 1.0, False), (40.0, 0.1, 1.0, True),
+           (35.0, 0.0, None, True)]
+    data = []
+    for p, e, f, hold in pts:
+        m = Measurement(p_kpa=p, eps=e, force_n=f, sigma=0.002 if f is None else 1.0)
+        v = predict(true, m)[0] + rng.normal() * m.sigma
+        data.append(Measurement(p_kpa=p, eps=v if f is None else e,
+                                force_n=None if f is None else v, sigma=m.sigma, holdout=hold))
+    c = calibrate(base, data, ["ogden_scale", "alpha_deg"])
+    for n, v, s_, (lo, hi), tv in zip(c.names, c.values, c.std, c.ci95, (1.6, 56.0)):
+        print(f"  {n:12} fitted {v:9.4f} +- {s_:.4f} (95 % [{lo:.4f}, {hi:.4f}]), true {tv}")
+    rms = lambda r: float(np.sqrt(np.mean(r ** 2)))
+    print(f"  weighted rms residual, fit points: before {rms(c.residuals_before):.2f}, after "
+          f"{rms(c.residuals_after):.2f}; held out: before {rms(c.holdout_before):.2f}, after "
+          f"{rms(c.holdout_after):.2f}")
+
+
+SECTIONS = {"ch": section_ch, "paper": section_paper, "compare": section_compare,
+            "calibrate": section_calibrate}
 
 
 def main() -> None:
