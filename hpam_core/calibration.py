@@ -204,6 +204,15 @@ def calibrate(base: MuscleDesign, data, names, x0: dict | None = None) -> Calibr
         design=d, message=str(sol.message), metadata=meta)
 
 
+def calibrated_table(cal: Calibration, **build_kw):
+    """The calibrated design's :class:`hpam_core.table.ForceTable` (``ForceTable.build`` with
+    ``build_kw``), its metadata recording the data and the fit under ``"calibration"``."""
+    from .table import ForceTable
+
+    t = ForceTable.build(cal.design, **build_kw)
+    return replace(t, meta={**t.meta, "calibration": cal.metadata})
+
+
 #: The paper's measured values (Section IV-B) for the Table 1 prototype (alpha = 60, 50 kPa):
 #: 15.1 % free contraction. The 184 N initial force is F at eps = 0, infinite for inextensible
 #: fibers (it needs the fiber-compliance option, which the exact sensitivities do not cover),
@@ -213,4 +222,4 @@ PAPER_HPAM = (Measurement(p_kpa=50.0, eps=0.151, force_n=None, sigma=0.005),)
 
 
 __all__ = ["FITTABLE", "PAPER_HPAM", "Calibration", "Measurement", "apply", "calibrate",
-           "predict", "read_measurements"]
+           "calibrated_table", "predict", "read_measurements"]

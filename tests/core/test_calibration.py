@@ -71,3 +71,15 @@ def test_paper_data_set_fits_one_parameter_exactly():
     c = calibrate(preset("table1-a60"), PAPER_HPAM, ["ogden_scale"])
     assert abs(c.residuals_after[0]) < 1e-6 and c.values[0] > 1.0
     assert c.metadata["data"][0]["eps"] == 0.151
+
+
+def test_calibrated_table_records_the_fit(tmp_path):
+    from hpam_core.calibration import calibrated_table
+    from hpam_core.table import ForceTable
+
+    base = preset("table1-a60").with_(n_joints=12)
+    c = calibrate(base, PAPER_HPAM, ["ogden_scale"])
+    t = calibrated_table(c, p_kpa_max=60.0, n_p=3, n_eps=6)
+    assert t.design == c.design and t.meta["calibration"]["fit"]["ogden_scale"] == c.values[0]
+    back = ForceTable.load(t.save(tmp_path / "cal.npz"))
+    assert back.meta["calibration"]["data"][0]["eps"] == 0.151
