@@ -16,6 +16,7 @@ Sections
            table), the straight-fiber muscle, Chou-Hannaford, the McKibben with end effects:
            free contraction, force at eps = 0.01, radial expansion at eps_max, volumes, free air
            per stroke; beside the paper's measured 15.1 % and 6.0 %.
+  robots   each type in the worm (speed in the default pipe) and the arm (bend per segment).
   calibrate the paper's data set (one point, one parameter at a time) and a synthetic lab curve
            with held-out points: fitted values, 95 % intervals, residuals before and after.
 """
@@ -178,7 +179,53 @@ def section_calibrate() -> None:
           f"{rms(c.holdout_after):.2f}")
 
 
-SECTIONS = {"ch": section_ch, "paper": section_paper, "compare": section_compare,
+def _robot(cls, cfg, muscle, **kw):
+    """The robot at the largest timestep the stability guard accepts for this muscle."""
+    for dt in (1e-4, 5e-5, 2e-5, 1e-5, 5e-6):
+        try:
+            return cls(cfg(design=muscle, timestep_s=dt, **kw)), dt
+        except ValueError as e:
+            if "timestep" not in str(e):
+                raise
+    raise RuntimeError("no accepted timestep down to 5e-6 s")
+
+
+def section_robots() -> None:
+    from hpam_core.muscles import mckibben_muscle
+    from hpam_robot.analysis.locomotion import simulate, summarize
+    from hpam_robot.control.gait import TravellingWave
+    from hpam_robot.robots.arm import Arm, ArmConfig
+    from hpam_robot.robots.worm import Worm, WormConfig
+
+    print("== the muscle types in the robots (worm: default WormConfig and pipe, default gait "
+          "T = 1 s at 50 kPa, 3 s; arm: default ArmConfig, muscle 0 of every segment at 50 kPa, "
+          "1 s)")
+    types = {
+        "h-PAM Table 1 (a60)": get_table(preset("table1-a60")),
+        "straight fiber (a0, t0)": StraightFiberMuscle(25.0, 50.0),
+        "Chou-Hannaford 25 deg": ChouHannafordMuscle(25.0, 50.0, 25.0),
+        "McKibben + ends, 25 deg": mckibben_muscle(McKibbenDesign(n_nodes=31), n_p=4, n_s=17),
+    }
+    print(f"{'type':26} {'dt s':>7} {'speed mm/s':>10} {'mm/cycle':>8} {'slip':>6} "
+          f"{'arm dt':>7} {'bend/seg deg':>12} {'CPU s':>6}")
+    for name, m in types.items():
+        t0 = time.process_time()
+        w, dt = _robot(Worm, WormConfig, m)
+        g = TravellingWave()
+        tr = simulate(w, g, 3.0, control_dt_s=0.01)
+        sm = summarize(tr, g.period_s)
+        a, dta = _robot(Arm, ArmConfig, m)
+        a.reset()
+        p = np.zeros(a.n_muscles)
+        p[::3] = P_KPA
+        a.set_pressures(p)
+        a.step(round(1.0 / dta))
+        bend = float(np.degrees(np.mean(a.bend_angles_rad())))
+        print(f"{name:26} {dt:7.0e} {sm.speed_mm_s:10.2f} {sm.advance_per_cycle_mm:8.2f} "
+              f"{sm.slip:6.1%} {dta:7.0e} {bend:12.2f} {time.process_time() - t0:6.1f}")
+
+
+SECTIONS = {"robots": section_robots, "ch": section_ch, "paper": section_paper, "compare": section_compare,
             "calibrate": section_calibrate}
 
 
