@@ -16,6 +16,11 @@ One entry point, :func:`solve`, with ``method=``:
 
 The height constraint (20) is on when ``h_mm`` or ``eps`` is given, off for the maximum
 contraction. The force F = -df*/dh is the multiplier of (20) by the envelope theorem.
+Two extensions of the model, off by default (:mod:`.extended`): ``options={"fiber_compliance":
+True}`` makes the fibers elastic (St Venant-Kirchhoff rods, E, d and count from the design; the
+link rows of the KKT system regularised by D = L / (N_f E A); eps = 0 then has a finite force),
+``options={"pipe_radius_mm": R}`` confines the muscle in a pipe (a wall bound on every joint's
+radius, held by an active set; its multipliers are the wall force, ``wall_force_n``).
 Whatever the method, the returned point is measured by the same first- and second-order checks
 (:mod:`.kkt`); why a solve stopped is a :class:`Status` (:mod:`.status`); the tolerances, with
 their reasons, are in :mod:`.options`.

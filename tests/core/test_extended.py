@@ -173,3 +173,12 @@ def test_a_table_built_in_a_pipe_holds_the_wall_force_and_its_radius(tmp_path):
     assert free.pipe_radius_mm is None and free.wall_force_nodes is None
     with pytest.raises(ValueError, match="without a pipe"):
         free.wall_force_n(0.1, 50)
+
+
+def test_sensitivities_refuse_the_extended_model():
+    from hpam_core import sensitivities
+
+    d = preset("table1-a60")
+    r = solve(d, 50, options={"pipe_radius_mm": d.r_mm + 2.0})
+    with pytest.raises(ValueError, match="inextensible, unconfined"):
+        sensitivities(r)
