@@ -32,8 +32,10 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
   lies beyond the wall, for a meridian approximated by a parabola through the lid edges (r at the
   ends, r_max at the equator): w = 0 when the bulge just touches, w -> h when the wall is at the
   lid radius. Friction (coefficient ``friction``) on the pads then holds the muscle. The pads never
-  change size, so no geom_rbound/aabb update is needed. The confinement's effect on the muscle's
-  own force is not modelled (the table is for a free muscle).
+  change size, so no geom_rbound/aabb update is needed. With a free muscle's table the
+  confinement's effect on the muscle's own force is not modelled; a table built in the pipe
+  (``ForceTable.build(design, options={"pipe_radius_mm": R})``, passed as ``table``) carries it:
+  the stroke shrinks and the pads press with the solution's wall force (:func:`pad_target_curve`).
 - The pipe is a ring of ``n_wall_sides`` flat boxes per ``pipe_segment_m`` of length (MuJoCo
   collides a concave mesh as its convex hull), aligned so every pad faces the middle of a face.
   Only pads collide, and only with the wall.
@@ -215,11 +217,32 @@ def wall_force_n(config: WormConfig, eps, p_kpa, r_max_m) -> NDArray:
     return units.kpa_to_pa(p_kpa) * area
 
 
-def pad_target_curve(config: WormConfig):
-    """The FieldFn of the pad servo target (joint position, m) from (eps, p, F, r_max)."""
+def confined_lookup(table, config: WormConfig):
+    """``table`` if it was built in this worm's pipe (a hpam_core ForceTable with wall force
+    nodes, options pipe_radius_mm = pipe_radius_m in mm), else None (a free muscle's table).
+    ValueError for a table built in another pipe."""
+    if getattr(table, "wall_force_nodes", None) is None:
+        return None
+    R_mm = units.m_to_mm(config.pipe_radius_m)
+    if abs(table.pipe_radius_mm - R_mm) > 1e-9 * R_mm:
+        raise ValueError(f"the table was built in a pipe of radius {table.pipe_radius_mm} mm, "
+                         f"the worm's pipe_radius_m is {config.pipe_radius_m} m")
+    return table
+
+
+def pad_target_curve(config: WormConfig, table=None):
+    """The FieldFn of the pad servo target (joint position, m) from (eps, p, F, r_max).
+
+    With a table built in this pipe (:func:`confined_lookup`), the pads press the wall with the
+    confined equilibrium's own wall force (``table.wall_force_n``; its bulge never passes the
+    wall) instead of the contact-band model of :func:`wall_force_n`."""
     R, r, kp, npad = config.pipe_radius_m, config.r_m, config.pad_servo_n_per_m, config.n_pads
+    confined = confined_lookup(table, config)
 
     def fn(eps, p_kpa, force_n, r_max_m):
+        if confined is not None:
+            N = confined.wall_force_n(eps, p_kpa)
+            return np.where(N > 0.0, (R - r) + N / (npad * kp), r_max_m - r)
         N = wall_force_n(config, eps, p_kpa, r_max_m)
         return np.where(r_max_m <= R, r_max_m - r, (R - r) + N / (npad * kp))
 
@@ -230,7 +253,7 @@ def worm_curves(table: ForceLookup, config: WormConfig,
                 resolution: CurveResolution | None = None) -> MuscleCurves:
     """The resampled curves a worm's bank needs: muscle force, r_max and the pad target."""
     return MuscleCurves(table, resolution=resolution or CurveResolution(),
-                        extra={"pad_target_m": pad_target_curve(config)},
+                        extra={"pad_target_m": pad_target_curve(config, table)},
                         h_max_mm=config.h_max_mm)
 
 

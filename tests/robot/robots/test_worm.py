@@ -75,3 +75,30 @@ def test_the_weight_rests_on_the_floor_by_default():
     from hpam_robot.robots.worm import WormConfig
 
     assert WormConfig().floor_friction == 0.6
+
+
+def test_pads_press_with_the_confined_tables_wall_force():
+    # a table built in the worm's pipe: the pads' press force is the solution's wall force
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hpam_core import preset
+    from hpam_core.table import ForceTable
+    from hpam_robot.robots.worm import pad_target_curve
+
+    cfg = WormConfig()
+    R_mm = cfg.pipe_radius_m * 1000.0
+    with ThreadPoolExecutor(1) as ex:
+        t = ForceTable.build(preset("table1-a60"), n_p=4, n_eps=6, p_kpa_max=100.0,
+                             executor=ex, options={"pipe_radius_mm": R_mm})
+    fn = pad_target_curve(cfg, t)
+    p = 50.0
+    eps = np.array([0.2 * float(t.eps_max(p)), float(t.eps_max(p))])
+    F, _, r_max_mm = t.lookup(eps, p)
+    target = fn(eps, np.full(2, p), F, r_max_mm / 1000.0)
+    N = t.wall_force_n(eps, p)
+    assert N[0] == 0.0 and N[1] > 0.0
+    assert target[0] == pytest.approx(r_max_mm[0] / 1000.0 - cfg.r_m)  # clear of the wall
+    press = (target[1] - (cfg.pipe_radius_m - cfg.r_m)) * cfg.n_pads * cfg.pad_servo_n_per_m
+    assert press == pytest.approx(N[1])
+    with pytest.raises(ValueError, match="pipe_radius_m"):
+        pad_target_curve(WormConfig(pipe_radius_m=0.033), t)
