@@ -28,7 +28,8 @@ which is what SB3's algorithms and wrappers (``VecNormalize``) require.
 
 The adapter also counts what a training run reports: env steps, the wall time spent inside the
 vector env (``env_time_s``: stepping and resetting; the rest of a run is the learner's), and every
-finished episode (return, length, env steps and env time at its end) in ``episodes``.
+finished episode (return ``r``, length ``l``, and at its end the env steps, the env time and the
+wall time since the adapter was made) in ``episodes``.
 """
 
 from __future__ import annotations
@@ -89,6 +90,7 @@ class GymToSB3VecEnv:
         self.env_steps = 0
         self.env_time_s = 0.0
         self.episodes: list[dict] = []
+        self._t0 = clock()
         self._ret = np.zeros(n)
         self._len = np.zeros(n, dtype=np.int64)
 
@@ -157,7 +159,8 @@ class GymToSB3VecEnv:
             infos[i]["TimeLimit.truncated"] = bool(truncs[i] and not terms[i])
             if dones[i]:
                 ep = {"r": float(self._ret[i]), "l": int(self._len[i]),
-                      "env_steps": self.env_steps, "env_time_s": self.env_time_s}
+                      "env_steps": self.env_steps, "env_time_s": self.env_time_s,
+                      "wall_s": self._clock() - self._t0}
                 infos[i]["episode"] = {"r": ep["r"], "l": ep["l"], "t": ep["env_time_s"]}
                 self.episodes.append(ep)
                 self._ret[i] = 0.0

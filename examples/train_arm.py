@@ -1,0 +1,193 @@
+"""Train PPO or SAC (stable-baselines3) on hpam/Arm-v0's reaching and evaluate it beside the
+``ReachController`` (fitted steady map + closed-loop Jacobian steps) on held-out targets.
+
+Needs the optional extra ``rl`` (``.venv/bin/pip install -e '.[rl]'``); without it the script
+prints that command and exits with status 2. Training runs on the native vector env
+(``mujoco.batch``) through stable-baselines3's VecEnv interface
+(:mod:`hpam_robot.learning.sb3_vec`); with ``--randomize`` on a ``SyncVectorEnv`` whose valve
+time constant and tip payload are drawn at every reset. Budget: ``--steps`` env steps or
+``--minutes`` of wall time, whichever comes first; progress every 30 s, a checkpoint every
+``--checkpoint-min`` minutes. One run directory (``--out``, layout in
+:mod:`hpam_robot.learning.runs`): policy, config and seeds, training curve (CSV, PNG), timing (env
+and learner apart), the evaluation table (success = final tip error < 5 mm over
+``--eval-episodes`` held-out episodes, the error distribution) and an evaluation episode recording
+(``hpam replay <out>/eval.rrd``).
+
+    .venv/bin/python examples/train_arm.py [--algo PPO|SAC] [--minutes 30] [--steps N]
+        [--envs 8] [--segments 4] [--seed 0] [--randomize] [--eval-episodes 50] [--out runs/arm]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import numpy as np
+
+ENV_ID = "hpam/Arm-v0"
+EVAL_SEED0 = 20_000  # held-out episodes: seeds EVAL_SEED0 + i
+SUCCESS_MM = 5.0
+RANDOMIZE = {"valve_tau_s": (0.035, 0.07), "payload_kg": (0.0, 0.02)}
+"""The --randomize ranges: valve time constant about the default 0.05 s, a tip payload of up to
+20 g (half the tip plate's 40 g)."""
+
+
+def parse(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--algo", choices=("PPO", "SAC"), default="PPO")
+    ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget of training")
+    ap.add_argument("--steps", type=int, default=None, help="env-step budget (default: none)")
+    ap.add_argument("--envs", type=int, default=8, help="worlds of the vector env")
+    ap.add_argument("--threads", type=int, default=2, help="threads of the native vector env")
+    ap.add_argument("--segments", type=int, default=4)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--randomize", action="store_true", help="train with domain randomisation")
+    ap.add_argument("--eval-episodes", type=int, default=50)
+    ap.add_argument("--baseline-levels", type=int, default=4,
+                    help="grid levels per muscle of the ReachController's steady map (0: skip)")
+    ap.add_argument("--checkpoint-min", type=float, default=5.0)
+    ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/arm-<time>)")
+    ap.add_argument("--overwrite", action="store_true")
+    return ap.parse_args(argv)
+
+
+def policy_episode(env, act, seed: int) -> dict:
+    obs, info = env.reset(seed=seed)
+    ret, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(act(obs))
+        ret += r
+        done = term or trunc
+    return {"return": ret, "final_error_mm": 1000.0 * info["distance_m"],
+            "reason": info["termination_reason"]}
+
+
+def error_row(name: str, err_mm, extra: str = "") -> list:
+    e = np.asarray(err_mm, dtype=float)
+    return [name, len(e), float(np.mean(e < SUCCESS_MM)), float(np.median(e)),
+            float(np.percentile(e, 90)), float(e.max()), extra]
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    from hpam_robot.learning.sb3_train import require_sb3
+    if not require_sb3("train_arm.py"):
+        return 2
+    import gymnasium as gym
+    import stable_baselines3
+    import torch
+
+    import hpam_robot  # noqa: F401
+    from hpam_robot.control.arm_control import ReachController, SteadyMap
+    from hpam_robot.envs import MAX_EPISODE_STEPS
+    from hpam_robot.learning import runs
+    from hpam_robot.learning.sb3_train import evaluate_policy_fn, save_policy, train
+    from hpam_robot.recording import RecordRerun
+    from hpam_robot.robots.arm import Arm
+
+    out = args.out or Path("runs") / time.strftime("arm-%Y%m%d-%H%M%S")
+    run = runs.make_run_dir(out, args.overwrite)
+    steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]
+    env_kwargs = {"n_segments": args.segments}
+    train_kwargs = dict(env_kwargs, randomize=RANDOMIZE) if args.randomize else env_kwargs
+    if args.algo == "PPO":
+        hp = {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
+              "gamma": 0.98, "gae_lambda": 0.95, "ent_coef": 0.0,
+              "policy_kwargs": {"net_arch": [128, 128]}}
+    else:
+        hp = {"learning_rate": 3e-4, "buffer_size": 300_000, "batch_size": 256, "gamma": 0.98,
+              "tau": 0.02, "train_freq": 1, "gradient_steps": 1, "learning_starts": 2000,
+              "policy_kwargs": {"net_arch": [256, 256]}}
+    seeds = {"train": args.seed, "train_resets": [args.seed + i for i in range(args.envs)],
+             "eval": [EVAL_SEED0 + i for i in range(args.eval_episodes)]}
+    runs.write_json(run / "config.json", {
+        "script": "examples/train_arm.py", "argv": sys.argv[1:] if argv is None else argv,
+        "args": vars(args), "env_id": ENV_ID, "env_kwargs": train_kwargs,
+        "max_episode_steps": steps_per_episode, "algo": args.algo, "hyperparameters": hp,
+        "seeds": seeds, "success_mm": SUCCESS_MM,
+        "versions": {"stable_baselines3": stable_baselines3.__version__,
+                     "torch": torch.__version__, "gymnasium": gym.__version__,
+                     "python": platform.python_version()}})
+
+    mode = "sync" if args.randomize else "vector_entry_point"
+    vkw = {} if args.randomize else {"num_threads": args.threads}
+    venv = gym.make_vec(ENV_ID, num_envs=args.envs, vectorization_mode=mode, **vkw,
+                        **train_kwargs)
+    print(f"{args.algo} on {ENV_ID} ({args.segments} segments, {steps_per_episode} steps per "
+          f"episode), {args.envs} envs ({mode}), budget {args.minutes} min / {args.steps} steps, "
+          f"seed {args.seed} -> {run}", flush=True)
+    model, vecnorm, adapter, timing = train(
+        args.algo, venv, run_dir=run, seed=args.seed, minutes=args.minutes, steps=args.steps,
+        checkpoint_min=args.checkpoint_min, algo_kwargs=hp)
+    save_policy(model, vecnorm, run)
+    runs.write_csv(run / "curve.csv", runs.CURVE_COLUMNS,
+                   [[e["env_steps"], e["wall_s"], e["env_time_s"], e["r"], e["l"]]
+                    for e in adapter.episodes])
+    runs.plot_curve(run / "curve.png", adapter.episodes,
+                    title=f"{args.algo} on {ENV_ID} (seed {args.seed}"
+                          f"{', randomized' if args.randomize else ''})")
+    vecnorm.close()
+    print(f"trained: {timing['env_steps']} env steps in {timing['wall_s']:.0f} s: "
+          f"{timing['steps_per_s_overall']:.0f} steps/s overall; env {timing['env_time_s']:.0f} s "
+          f"({timing['steps_per_s_env_only']:.0f} steps/s), learner {timing['learner_time_s']:.0f} s",
+          flush=True)
+
+    # ---- evaluation: the policy on held-out episodes, then the ReachController on their targets
+    t0 = time.perf_counter()
+    policy = evaluate_policy_fn(model, vecnorm)
+    rows, targets = [], []
+    for label, kw in (("default physics", env_kwargs),
+                      ("randomized physics", dict(env_kwargs, randomize=RANDOMIZE))):
+        env = gym.make(ENV_ID, **kw)
+        res = []
+        for j, s in enumerate(seeds["eval"]):
+            if label == "default physics" and j == 0:
+                rec = RecordRerun(env, run / "eval.rrd")
+                res.append(policy_episode(rec, policy, s))
+                rec.close()
+                env = gym.make(ENV_ID, **kw)
+            else:
+                res.append(policy_episode(env, policy, s))
+            if label == "default physics":
+                targets.append(env.unwrapped.target_m)
+        env.close()
+        fails = sum(1 for x in res if x["reason"])
+        rows.append([f"{args.algo} ({label})", *error_row("", [x["final_error_mm"] for x in res],
+                                                        f"{fails} failures")[1:]])
+    baseline = {}
+    if args.baseline_levels > 0:
+        tb = time.perf_counter()
+        arm = Arm(env.unwrapped.config, valve_tau_s=0.0)
+        ctl = ReachController(arm, SteadyMap.from_grid(arm, n_levels=args.baseline_levels))
+        errs = []
+        for t in targets:
+            arm.reset()
+            errs.append(1000.0 * ctl.reach(t).error_m)
+        baseline = {"wall_s": time.perf_counter() - tb, "levels": args.baseline_levels}
+        rows.append(error_row("ReachController (default physics)", errs,
+                              f"steady map of {args.baseline_levels}^3 settles"))
+    cols = ["policy", "episodes", f"success (< {SUCCESS_MM:g} mm)", "median error mm",
+            "p90 error mm", "max error mm", "note"]
+    runs.write_csv(run / "eval.csv", cols, rows)
+    note = (f"{args.algo}: {timing['env_steps']} env steps, {timing['wall_s']:.0f} s wall "
+            f"({timing['env_time_s']:.0f} s env, {timing['learner_time_s']:.0f} s learner). "
+            f"Held-out seeds {seeds['eval'][0]}..{seeds['eval'][-1]}; the error is the tip-target "
+            f"distance at the end of the {steps_per_episode}-step episode (ReachController: after "
+            "its corrections, from the relaxed arm, ideal valves).")
+    text = runs.write_markdown_table(run / "eval.md", cols, rows,
+                                     title=f"# Arm-v0 evaluation\n\n{note}")
+    runs.write_json(run / "timing.json", {**timing, "baseline": baseline,
+                                          "eval_wall_s": time.perf_counter() - t0})
+    print(text)
+    print(f"recording of an evaluation episode: hpam replay {run / 'eval.rrd'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

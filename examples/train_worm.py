@@ -1,0 +1,220 @@
+"""Train PPO (stable-baselines3) on hpam/Worm-v0 and evaluate it beside the hand-made gait and the
+CEM gait search, on held-out seeds.
+
+Needs the optional extra ``rl`` (``.venv/bin/pip install -e '.[rl]'``); without it the script
+prints that command and exits with status 2. Training runs on the native vector env
+(``mujoco.batch``, :mod:`hpam_robot.envs.vector`) seen through stable-baselines3's VecEnv
+interface (:mod:`hpam_robot.learning.sb3_vec`); with ``--randomize`` on a ``SyncVectorEnv`` of
+single envs whose friction, floor friction, pipe radius and valve time constant are drawn at every
+reset (:mod:`hpam_robot.envs.randomization`). The run stops at ``--steps`` env steps or
+``--minutes`` of wall time, whichever comes first, printing progress every 30 s and saving a
+checkpoint every ``--checkpoint-min`` minutes. It writes one directory (``--out``, layout in
+:mod:`hpam_robot.learning.runs`): policy, config and seeds, training curve (CSV, PNG), timing
+(env and learner time apart), the evaluation table (eval.md, eval.csv) and an evaluation episode
+recording (``hpam replay <out>/eval.rrd``).
+
+    .venv/bin/python examples/train_worm.py [--minutes 30] [--steps N] [--envs 8] [--seed 0]
+        [--randomize] [--eval-seeds 10] [--cem-generations 4] [--out runs/worm]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np
+
+ENV_ID = "hpam/Worm-v0"
+EVAL_SEED0 = 10_000  # held-out seeds: EVAL_SEED0 + i (training resets use seed + i, i < envs)
+RANDOMIZE = {"friction": (0.45, 0.75), "floor_friction": (0.45, 0.75),
+             "pipe_radius_m": (0.0295, 0.0305), "valve_tau_s": (0.035, 0.07)}
+"""The --randomize ranges: +-25 % about the default friction coefficients (0.6), the pipe radius
++-0.5 mm about 30 mm, the valve time constant 0.035..0.07 s about 0.05 s."""
+
+
+def parse(argv):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget of training")
+    ap.add_argument("--steps", type=int, default=None, help="env-step budget (default: none)")
+    ap.add_argument("--envs", type=int, default=8, help="worlds of the vector env")
+    ap.add_argument("--threads", type=int, default=2, help="threads of the native vector env")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--segments", type=int, default=6)
+    ap.add_argument("--randomize", action="store_true", help="train with domain randomisation")
+    ap.add_argument("--eval-seeds", type=int, default=10, help="held-out evaluation episodes")
+    ap.add_argument("--cem-generations", type=int, default=4, help="CEM baseline (0: skip it)")
+    ap.add_argument("--cem-population", type=int, default=8)
+    ap.add_argument("--n-steps", type=int, default=256, help="PPO rollout steps per env")
+    ap.add_argument("--checkpoint-min", type=float, default=5.0)
+    ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/worm-<time>)")
+    ap.add_argument("--overwrite", action="store_true")
+    args = ap.parse_args(argv)
+    if args.steps is None and args.minutes is None:
+        ap.error("give --steps or --minutes")
+    return args
+
+
+def policy_episode(env, act, seed: int) -> dict:
+    """One episode of ``act(obs, info) -> action``; return, advance (mm) and speed (mm/s)."""
+    obs, info = env.reset(seed=seed)
+    x0, t0, ret, done = info["x_centroid_m"], info["time_s"], 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(act(obs, info))
+        ret += r
+        done = term or trunc
+    adv = 1000.0 * (info["x_centroid_m"] - x0)
+    return {"return": ret, "advance_mm": adv, "speed_mm_s": adv / (info["time_s"] - t0),
+            "reason": info["termination_reason"]}
+
+
+def evaluate(policies: dict, seeds, env_kwargs: dict, rrd: Path | None = None) -> dict:
+    """Every policy on every held-out seed, on fresh single envs (``rrd``: record the first
+    policy's first episode)."""
+    import gymnasium as gym
+
+    from hpam_robot.recording import RecordRerun
+
+    out = {}
+    for k, (name, act) in enumerate(policies.items()):
+        env = gym.make(ENV_ID, **env_kwargs)
+        res = []
+        for j, s in enumerate(seeds):
+            e = RecordRerun(env, rrd) if (rrd is not None and k == 0 and j == 0) else env
+            res.append(policy_episode(e, act, s))
+            if e is not env:
+                e.close()
+                env = gym.make(ENV_ID, **env_kwargs)
+        env.close()
+        out[name] = res
+    return out
+
+
+def table_rows(results: dict, label: str) -> list:
+    rows = []
+    for name, res in results.items():
+        r = np.array([x["return"] for x in res])
+        v = np.array([x["speed_mm_s"] for x in res])
+        fails = sum(1 for x in res if x["reason"])
+        rows.append([label, name, len(res), float(r.mean()), float(r.std()), float(r.min()),
+                     float(r.max()), float(v.mean()), fails])
+    return rows
+
+
+def main(argv=None) -> int:
+    args = parse(argv)
+    from hpam_robot.learning.sb3_train import require_sb3
+    if not require_sb3("train_worm.py"):
+        return 2
+    import gymnasium as gym
+    import stable_baselines3
+    import torch
+    from worm_baseline import BASELINE, gait_action
+    from worm_search import cem, make_vec
+
+    import hpam_robot
+    from hpam_robot.envs import MAX_EPISODE_STEPS
+    from hpam_robot.learning import runs
+    from hpam_robot.learning.sb3_train import evaluate_policy_fn, save_policy, train
+
+    out = args.out or Path("runs") / time.strftime("worm-%Y%m%d-%H%M%S")
+    run = runs.make_run_dir(out, args.overwrite)
+    steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]
+    env_kwargs = {"n_segments": args.segments}
+    train_kwargs = dict(env_kwargs, randomize=RANDOMIZE) if args.randomize else env_kwargs
+    ppo = {"n_steps": args.n_steps, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
+           "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
+           "policy_kwargs": {"net_arch": [64, 64]}}
+    seeds = {"train": args.seed, "train_resets": [args.seed + i for i in range(args.envs)],
+             "eval": [EVAL_SEED0 + i for i in range(args.eval_seeds)], "cem": args.seed}
+    config = {"script": "examples/train_worm.py", "argv": sys.argv[1:] if argv is None else argv,
+              "args": vars(args), "env_id": ENV_ID, "env_kwargs": train_kwargs,
+              "max_episode_steps": steps_per_episode, "algo": "PPO", "ppo": ppo, "seeds": seeds,
+              "versions": {"hpam": hpam_robot.__version__ if hasattr(hpam_robot, "__version__")
+                           else None, "stable_baselines3": stable_baselines3.__version__,
+                           "torch": torch.__version__, "gymnasium": gym.__version__,
+                           "python": platform.python_version()}}
+    runs.write_json(run / "config.json", config)
+
+    mode = "sync" if args.randomize else "vector_entry_point"
+    vkw = {} if args.randomize else {"num_threads": args.threads}
+    venv = gym.make_vec(ENV_ID, num_envs=args.envs, vectorization_mode=mode, **vkw,
+                        **train_kwargs)
+    print(f"PPO on {ENV_ID} ({args.segments} segments, {steps_per_episode} steps per episode), "
+          f"{args.envs} envs ({mode}), budget {args.minutes} min / {args.steps} steps, "
+          f"seed {args.seed} -> {run}", flush=True)
+    model, vecnorm, adapter, timing = train(
+        "PPO", venv, run_dir=run, seed=args.seed, minutes=args.minutes, steps=args.steps,
+        checkpoint_min=args.checkpoint_min, algo_kwargs=ppo)
+    save_policy(model, vecnorm, run)
+    runs.write_json(run / "timing.json", timing)
+    runs.write_csv(run / "curve.csv", runs.CURVE_COLUMNS,
+                   [[e["env_steps"], e["wall_s"], e["env_time_s"], e["r"], e["l"]]
+                    for e in adapter.episodes])
+    vecnorm.close()
+    print(f"trained: {timing['env_steps']} env steps in {timing['wall_s']:.0f} s: "
+          f"{timing['steps_per_s_overall']:.0f} steps/s overall; env {timing['env_time_s']:.0f} s "
+          f"({timing['steps_per_s_env_only']:.0f} steps/s), learner {timing['learner_time_s']:.0f} s",
+          flush=True)
+
+    # ---- baselines and evaluation -------------------------------------------------------------
+    policy = evaluate_policy_fn(model, vecnorm)
+    probe = gym.make(ENV_ID, **env_kwargs).unwrapped
+    n, pmax = probe.n, probe.p_kpa_max
+    probe.close()
+    policies = {"PPO": lambda obs, info: policy(obs),
+                "TravellingWave (hand-made)": lambda obs, info: gait_action(
+                    BASELINE, info["time_s"], n, pmax)}
+    cem_info = {}
+    if args.cem_generations > 0:
+        t0 = time.perf_counter()
+        cvenv = make_vec(min(args.cem_population, 4), True, max_episode_steps=steps_per_episode,
+                         **env_kwargs)
+        res = cem(cvenv, generations=args.cem_generations, population=args.cem_population,
+                  elite=max(1, args.cem_population // 3), seed=args.seed, log=lambda *a: None)
+        cvenv.close()
+        g = res["best_gait"]
+        cem_info = {"episodes": res["episodes"], "wall_s": time.perf_counter() - t0,
+                    "env_steps": res["episodes"] * steps_per_episode,
+                    "gait": {"period_s": g.period_s, "phase_lag": g.phase_lag, "duty": g.duty,
+                             "pressure_kpa": g.pressure_kpa}}
+        policies["CEM gait search"] = lambda obs, info, g=g: gait_action(g, info["time_s"], n,
+                                                                          pmax)
+    t0 = time.perf_counter()
+    results = evaluate(policies, seeds["eval"], env_kwargs, rrd=run / "eval.rrd")
+    rows = table_rows(results, "default physics")
+    dr = evaluate(policies, seeds["eval"], dict(env_kwargs, randomize=RANDOMIZE))
+    rows += table_rows(dr, "randomized physics")
+    cols = ["physics", "policy", "episodes", "return mean", "return std", "return min",
+            "return max", "speed mm/s", "failures"]
+    runs.write_csv(run / "eval.csv", cols, rows)
+    note = (f"PPO: {timing['env_steps']} env steps, {timing['wall_s']:.0f} s wall "
+            f"({timing['env_time_s']:.0f} s env, {timing['learner_time_s']:.0f} s learner). "
+            + (f"CEM: {cem_info['env_steps']} env steps, {cem_info['wall_s']:.0f} s. "
+               if cem_info else "")
+            + f"Held-out seeds {seeds['eval'][0]}..{seeds['eval'][-1]}, "
+            f"{steps_per_episode}-step episodes.")
+    text = runs.write_markdown_table(run / "eval.md", cols, rows,
+                                     title=f"# Worm-v0 evaluation\n\n{note}")
+    runs.write_json(run / "timing.json", {**timing, "cem": cem_info,
+                                          "eval_wall_s": time.perf_counter() - t0})
+    base = {name: float(np.mean([x["return"] for x in res]))
+            for name, res in results.items() if name != "PPO"}
+    runs.plot_curve(run / "curve.png", adapter.episodes, baselines=base,
+                    title=f"PPO on {ENV_ID} (seed {args.seed}"
+                          f"{', randomized' if args.randomize else ''})")
+    print(text)
+    print(f"recording of an evaluation episode: hpam replay {run / 'eval.rrd'}")
+    print(json.dumps({"run": str(run)}))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
