@@ -1,4 +1,4 @@
-"""Train PPO or SAC (stable-baselines3) on hpam/Arm-v0's reaching and evaluate it beside the
+"""Train PPO or SAC (stable-baselines3) on hpam/Arm-v1's (or v0's) reaching and evaluate it beside the
 ``ReachController`` (fitted steady map + closed-loop Jacobian steps) on held-out targets.
 
 Needs the optional extra ``rl`` (``.venv/bin/pip install -e '.[rl]'``); without it the script
@@ -30,7 +30,7 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np
 
-ENV_ID = "hpam/Arm-v0"
+ENV_IDS = ("hpam/Arm-v1", "hpam/Arm-v0")  # v1: today's arm (soft when vented), the default
 EVAL_SEED0 = 20_000  # held-out episodes: seeds EVAL_SEED0 + i
 SUCCESS_MM = 5.0
 RANDOMIZE = {"valve_tau_s": (0.035, 0.07), "payload_kg": (0.0, 0.02)}
@@ -40,6 +40,7 @@ RANDOMIZE = {"valve_tau_s": (0.035, 0.07), "payload_kg": (0.0, 0.02)}
 
 def parse(argv):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("--env", choices=ENV_IDS, default=ENV_IDS[0])
     ap.add_argument("--algo", choices=("PPO", "SAC"), default="PPO")
     ap.add_argument("--minutes", type=float, default=30.0, help="wall-clock budget of training")
     ap.add_argument("--steps", type=int, default=None, help="env-step budget (default: none)")
@@ -91,6 +92,7 @@ def main(argv=None) -> int:
     from hpam_robot.recording import RecordRerun
     from hpam_robot.robots.arm import Arm
 
+    ENV_ID = args.env  # noqa: N806
     out = args.out or Path("runs") / time.strftime("arm-%Y%m%d-%H%M%S")
     run = runs.make_run_dir(out, args.overwrite)
     steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]

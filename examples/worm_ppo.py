@@ -1,8 +1,8 @@
 """Train PPO (stable-baselines3) on hpam/Worm-v0 and compare it with the hand-made gait.
 
 stable-baselines3 is an optional extra, not a dependency: install it with
-``pip install -e '.[rl]'`` (or ``pip install stable-baselines3``). Without it this script prints
-that hint and exits with status 0.
+``pip install -e '.[rl]'``. Without it this script prints that command and exits with status 2.
+(The full training, with a run directory and baselines: ``examples/train_worm.py``.)
 
 Observations are normalised with ``VecNormalize`` (the raw ones mix m, m/s and kPa); training
 runs ``--envs`` worker processes (``SubprocVecEnv``; the env id ``hpam_robot.envs:hpam/Worm-v0``
@@ -43,10 +43,9 @@ def main(argv=None) -> int:
         from stable_baselines3.common.env_util import make_vec_env
         from stable_baselines3.common.vec_env import SubprocVecEnv, VecNormalize
     except ImportError:
-        print("stable-baselines3 is not installed: this example is optional. Install it with\n"
-              "    .venv/bin/pip install -e '.[rl]'      (or: pip install stable-baselines3)\n"
-              "and run it again.")
-        return 0
+        from hpam_robot.learning import RL_INSTALL_HINT
+        print(f"worm_ppo.py: {RL_INSTALL_HINT}", file=sys.stderr)
+        return 2
 
     import gymnasium as gym
     from worm_baseline import BASELINE, run_episode
