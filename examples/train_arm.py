@@ -60,13 +60,14 @@ def parse(argv):
 
 def policy_episode(env, act, seed: int) -> dict:
     obs, info = env.reset(seed=seed)
+    target = np.array(info["target_m"])
     ret, done = 0.0, False
     while not done:
         obs, r, term, trunc, info = env.step(act(obs))
         ret += r
         done = term or trunc
     return {"return": ret, "final_error_mm": 1000.0 * info["distance_m"],
-            "reason": info["termination_reason"]}
+            "reason": info["termination_reason"], "target_m": target}
 
 
 def error_row(name: str, err_mm, extra: str = "") -> list:
@@ -92,7 +93,7 @@ def main(argv=None) -> int:
     from hpam_robot.recording import RecordRerun
     from hpam_robot.robots.arm import Arm
 
-    ENV_ID = args.env  # noqa: N806
+    ENV_ID = args.env
     out = args.out or Path("runs") / time.strftime("arm-%Y%m%d-%H%M%S")
     run = runs.make_run_dir(out, args.overwrite)
     steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]
@@ -157,7 +158,7 @@ def main(argv=None) -> int:
             else:
                 res.append(policy_episode(env, policy, s))
             if label == "default physics":
-                targets.append(env.unwrapped.target_m)
+                targets.append(res[-1]["target_m"])
         env.close()
         fails = sum(1 for x in res if x["reason"])
         rows.append([f"{args.algo} ({label})", *error_row("", [x["final_error_mm"] for x in res],

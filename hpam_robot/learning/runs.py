@@ -103,6 +103,7 @@ def plot_curve(path, episodes: Sequence[dict], *, title: str, baselines: dict | 
         for i, (name, value) in enumerate((baselines or {}).items()):
             ax.axhline(value, color=f"C{i + 1}", ls="--", label=name)
         ax.set_xlabel(label)
+        ax.set_xlim(left=0.0)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("episode return")
     axes[0].legend(fontsize=8)

@@ -17,7 +17,7 @@ HIDE = ("import runpy, sys; sys.modules['stable_baselines3'] = None; sys.modules
 def test_without_the_extra_the_script_says_how_to_install_it(script, tmp_path):
     out = tmp_path / "run"
     p = subprocess.run([sys.executable, "-c", HIDE, str(ROOT / "examples" / script), str(out)],
-                       capture_output=True, text=True, timeout=120, cwd=ROOT)
+                       capture_output=True, text=True, timeout=120, cwd=ROOT, check=False)
     assert p.returncode == 2, p.stderr
     assert "pip install -e '.[rl]'" in p.stderr
     assert not out.exists()  # nothing written
