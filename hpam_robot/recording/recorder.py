@@ -197,6 +197,9 @@ class SimRecorder:
         self._closed = False
         self.frames_written = 0
         self.rec = rr.RecordingStream(application_id)
+        # streamed to its final path (a crash leaves the file readable up to the last flush);
+        # missing parent directories are made, as atomic writes make them
+        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec.save(str(self.path))
         try:
             self._log_static()

@@ -159,6 +159,16 @@ def test_the_path_is_checked_when_the_recorder_is_made(tmp_path, worm_curves, de
     assert sorted(p.name for p in tmp_path.iterdir()) == ["d.rrd", "f.rrd"]
 
 
+def test_a_recording_into_a_new_directory_makes_it(tmp_path, worm_curves, design):
+    """``make demo`` records to out/worm.rrd on a fresh clone, where out/ does not exist yet."""
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "out" / "deeper" / "w.rrd"
+    with SimRecorder(path, worm.model, worm.data, worm.bank, design) as rec:
+        drawn = run(worm, rec, 3)
+    assert path.is_file() and len(drawn["F"]) >= 1
+    assert any("world/muscles" in str(c.entity_path) for c in read_chunks(path))
+
+
 def test_the_file_holds_all_but_the_last_second_while_running(tmp_path, worm_curves, design):
     worm = Worm(WormConfig(design=design), curves=worm_curves)
     path = tmp_path / "worm.rrd"
