@@ -14,6 +14,8 @@ Sections
   tables    confined force tables (ForceTable.build with options pipe_radius_mm; 6 pressures x
             8 or 24 contractions to 100 kPa): eps_max and the wall force from the table at 50 kPa
             (an off-node pressure) against direct solves, per pipe radius.
+  worm      the worm (default gait, 4 s) in pipes of 26.5-35 mm with the free muscle's table
+            against a table built in its pipe (pads press with the solution's wall force).
   area      the p x area check: alpha = 0, t = 0, no bending, free height in a pipe: the wall
             force against p times the contact area of the exact straight-fiber solution (two free
             arcs of equator radius R plus a cylinder), and against the discrete contact extent,
@@ -168,7 +170,38 @@ def tables() -> None:
                   f"{float(tb.force_n(eps, P_KPA)):8.2f} {r.force_n:8.2f}")
 
 
-SECTIONS = {"rest": rest, "stiff": stiff, "pipe": pipe, "tables": tables, "area": area}
+def worm() -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    from hpam_core.table import ForceTable, get_table
+    from hpam_robot.analysis.locomotion import simulate, summarize
+    from hpam_robot.control.gait import TravellingWave
+    from hpam_robot.robots.worm import Worm, WormConfig, worm_curves
+
+    d = preset("table1-a60")
+    free = get_table(d)
+    g = TravellingWave()
+    print(f"\n## worm, default gait ({g.pressure_kpa:g} kPa), 4 s: free table against a table "
+          f"built in the pipe ({free.n_p} x {free.n_eps} nodes)")
+    print(f"{'R mm':>6} {'table':>9} {'build s':>8} {'eps_max':>8} {'speed mm/s':>11} "
+          f"{'slip':>6}")
+    for R in (0.0265, 0.030, 0.033, 0.035):
+        cfg = WormConfig(pipe_radius_m=R)
+        t0 = time.perf_counter()
+        with ThreadPoolExecutor(1) as ex:
+            ct = ForceTable.build(d, n_p=free.n_p, n_eps=free.n_eps, p_kpa_max=free.p_kpa_max,
+                                  executor=ex, options={"pipe_radius_mm": R * 1000.0})
+        tb = time.perf_counter() - t0
+        for name, tab, bt in (("free", free, ""), ("confined", ct, f"{tb:8.1f}")):
+            w = Worm(cfg, curves=worm_curves(tab, cfg))
+            w.reset()
+            s = summarize(simulate(w, g, 4.0, control_dt_s=0.005), g.period_s)
+            print(f"{R * 1000:6.1f} {name:>9} {bt:>8} {float(tab.eps_max(g.pressure_kpa)):8.4f} "
+                  f"{s.speed_mm_s:11.2f} {s.slip:6.2f}")
+
+
+SECTIONS = {"rest": rest, "stiff": stiff, "pipe": pipe, "tables": tables, "area": area,
+            "worm": worm}
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
