@@ -3,6 +3,7 @@ the paper's short McKibben, and the h-PAM / straight-fiber / McKibben comparison
 
     python benchmarks/bench_muscle_types.py                    # all sections
     python benchmarks/bench_muscle_types.py --section paper
+    python benchmarks/bench_muscle_types.py --section compare --figure muscle_types.png
 
 Sections
   ch       McKibben with end effects (t = 0) against the Chou-Hannaford cylinder: force at
@@ -24,6 +25,7 @@ Sections
 from __future__ import annotations
 
 import argparse
+import functools
 import time
 
 import numpy as np
@@ -109,16 +111,24 @@ def _scaled(k: float) -> OgdenMaterial:
                          alpha=NATURAL_RUBBER.alpha)
 
 
-def section_compare() -> None:
-    print("== side by side at 50 kPa, r = 25 mm, h = 50 mm")
+@functools.cache
+def _types() -> dict:
     from hpam_core.muscles import mckibben_muscle
 
-    types = {
+    return {
         "h-PAM Table 1 (a60)": get_table(preset("table1-a60")),
         "straight fiber (a0, t0)": StraightFiberMuscle(25.0, 50.0),
         "Chou-Hannaford 25 deg": ChouHannafordMuscle(25.0, 50.0, 25.0),
-        "McKibben + ends, 25 deg": mckibben_muscle(McKibbenDesign(n_nodes=31), n_p=4, n_s=17),
+        "McKibben + ends, 25 deg": mckibben_muscle(McKibbenDesign(n_nodes=31), n_p=10, n_s=17),
     }
+
+
+MEASURED = {"h-PAM Table 1 (a60)": 0.151, "McKibben + ends, 25 deg": 0.060}
+
+
+def section_compare() -> None:
+    print("== side by side at 50 kPa, r = 25 mm, h = 50 mm")
+    types = _types()
     measured = {"h-PAM Table 1 (a60)": "15.1", "McKibben + ends, 25 deg": "6.0"}
     print(f"{'type':26} {'eps_max %':>9} {'meas %':>6} {'F(0.01) N':>9} {'r_max/r':>7} "
           f"{'V0 cm3':>7} {'Vmax cm3':>8} {'air/stroke L':>12}")
@@ -133,6 +143,12 @@ def section_compare() -> None:
               f"{R / 25.0:7.3f} {V0 * 1e-3:7.1f} {Vm * 1e-3:8.1f} {air:12.3f}")
     print("air/stroke: free air (at 101.325 kPa) to fill from the relaxed shape at 0 kPa to "
           "eps_max at 50 kPa")
+    print("free contraction (%) against pressure:")
+    ps = (10.0, 25.0, 50.0, 75.0, 100.0)
+    print(f"  {'type':26}" + "".join(f"{p:>8g}" for p in ps) + "  kPa")
+    for name, m in types.items():
+        print(f"  {name:26}" + "".join(f"{100 * float(m.eps_max(p)):8.2f}" if p <= m.p_kpa_max
+                                       else f"{'-':>8}" for p in ps))
 
 
 def section_calibrate() -> None:
@@ -179,6 +195,37 @@ def section_calibrate() -> None:
           f"{rms(c.holdout_after):.2f}")
 
 
+def figure(path) -> None:
+    """Contraction vs pressure, force, radial expansion and volume vs contraction at 50 kPa."""
+    from hpam_core.figures import _mpl, _save
+
+    Figure = _mpl()
+    fig = Figure(figsize=(12, 8))
+    ax = fig.subplots(2, 2).ravel()
+    for name, m in _types().items():
+        p = np.linspace(2.0, min(100.0, m.p_kpa_max), 50)
+        ax[0].plot(p, 100 * np.asarray(m.eps_max(p)), label=name)
+        em = float(m.eps_max(P_KPA))
+        e = np.linspace(0.01, em * 0.999, 80)
+        F, _, R = m.lookup(e, P_KPA)
+        ax[1].plot(100 * e, F, label=name)
+        ax[2].plot(100 * e, R / 25.0, label=name)
+        ax[3].plot(100 * e, np.asarray(m.volume_mm3(e, P_KPA)) * 1e-3, label=name)
+        if name in MEASURED:
+            ax[0].plot([P_KPA], [100 * MEASURED[name]], "k*", ms=12)
+    ax[0].plot([], [], "k*", label="measured (paper)")
+    for a, (xl, yl) in zip(ax, [("p (kPa)", "free contraction (%)"),
+                                ("contraction (%)", "force at 50 kPa (N)"),
+                                ("contraction (%)", "r_max / r at 50 kPa"),
+                                ("contraction (%)", "volume at 50 kPa (cm^3)")]):
+        a.set_xlabel(xl)
+        a.set_ylabel(yl)
+        a.grid(alpha=0.3)
+    ax[1].set_ylim(0, 1000)
+    ax[0].legend(fontsize=8)
+    print(f"figure: {_save(fig, path)}")
+
+
 def _robot(cls, cfg, muscle, **kw):
     """The robot at the largest timestep the stability guard accepts for this muscle."""
     for dt in (1e-4, 5e-5, 2e-5, 1e-5, 5e-6):
@@ -191,7 +238,6 @@ def _robot(cls, cfg, muscle, **kw):
 
 
 def section_robots() -> None:
-    from hpam_core.muscles import mckibben_muscle
     from hpam_robot.analysis.locomotion import simulate, summarize
     from hpam_robot.control.gait import TravellingWave
     from hpam_robot.robots.arm import Arm, ArmConfig
@@ -200,12 +246,7 @@ def section_robots() -> None:
     print("== the muscle types in the robots (worm: default WormConfig and pipe, default gait "
           "T = 1 s at 50 kPa, 3 s; arm: default ArmConfig, muscle 0 of every segment at 50 kPa, "
           "1 s)")
-    types = {
-        "h-PAM Table 1 (a60)": get_table(preset("table1-a60")),
-        "straight fiber (a0, t0)": StraightFiberMuscle(25.0, 50.0),
-        "Chou-Hannaford 25 deg": ChouHannafordMuscle(25.0, 50.0, 25.0),
-        "McKibben + ends, 25 deg": mckibben_muscle(McKibbenDesign(n_nodes=31), n_p=4, n_s=17),
-    }
+    types = _types()
     print(f"{'type':26} {'dt s':>7} {'speed mm/s':>10} {'mm/cycle':>8} {'slip':>6} "
           f"{'arm dt':>7} {'bend/seg deg':>12} {'CPU s':>6}")
     for name, m in types.items():
@@ -232,7 +273,10 @@ SECTIONS = {"robots": section_robots, "ch": section_ch, "paper": section_paper, 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--section", choices=sorted(SECTIONS))
+    ap.add_argument("--figure", metavar="PNG", help="also draw the comparison figure here")
     a = ap.parse_args()
+    if a.figure:
+        figure(a.figure)
     for name, fn in SECTIONS.items():
         if a.section in (None, name):
             fn()

@@ -3,7 +3,7 @@
 Nodes: pressures p_j (kPa, p_0 > 0) and, at each, contractions eps = s_i eps_max(p_j) on uniform
 s_i in [0, 1] (the free contraction at the last node, so F = 0 there). Between nodes the values
 are bilinear in (p, s) with eps_max(p) linear in p; below p_0 they scale linearly to F = 0,
-r_max = r at p = 0 (the volume keeps p_0's shape); eps >= eps_max(p) gives F = 0, dF = 0 and the
+r_max = r at p = 0 (the volume and eps_max keep p_0's); eps >= eps_max(p) gives F = 0, dF = 0 and the
 eps_max shape; eps < 0 is taken at 0. dF/deps = (dF/ds) / eps_max at fixed p.
 """
 
