@@ -48,8 +48,8 @@ P_ATM_KPA = 101.325
 def section_ch() -> None:
     print("== McKibben with end effects (t = 0) vs Chou-Hannaford, 50 kPa, r = 25 mm, 25 deg")
     print(f"{'h/D':>5} {'M':>4} {'eps':>5} {'F model N':>10} {'F CH N':>9} {'rel err':>8} "
-          f"{'r_mid/R_CH':>10} {'s':>5}  status")
-    for hd in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0):
+          f"{'r_mid/R_CH':>10} {'r_min/r0':>8} {'CPU s':>5}  status")
+    for hd in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0):
         h = 50.0 * hd
         M = int(0.4 * h) + 21
         d = McKibbenDesign(h_mm=h, t_mm=0.0, n_nodes=M)
@@ -65,7 +65,8 @@ def section_ch() -> None:
             e = 1.0 - st.h_mm / h
             Fc, _, Rc = (float(v) for v in ch.lookup(e, P_KPA))
             print(f"{hd:5.1f} {M:4d} {e:5.2f} {st.force_n:10.2f} {Fc:9.2f} "
-                  f"{st.force_n / Fc - 1:8.3f} {st.r_mm[M // 2] / Rc:10.3f} {dt:5.1f}  ok")
+                  f"{st.force_n / Fc - 1:8.3f} {st.r_mm[M // 2] / Rc:10.3f} "
+                  f"{st.r_mm.min() / 25.0:8.3f} {dt:5.1f}  ok")
     print("mesh at h = 50 mm, t = 0, eps = 0.05 (M meridian nodes):")
     ref = None
     for M in (81, 11, 21, 41):

@@ -17,15 +17,21 @@ the meridian), so with the meridian's slant dm
     d(length) = r dm / sqrt(r^2 - c^2),     d(phi) = c dm / (r sqrt(r^2 - c^2)).
 
 Discretised: the meridian is a graph r(z) on M uniform heights between the lids (r = r0 at both
-ends, so the lids' restraint is in the model), cones between nodes (exact cone volumes and the
+ends, so the lids' restraint is in the model; mirror-symmetric about mid-height, as the lids are), cones between nodes (exact cone volumes and the
 h-PAM's per-link rubber energy with the meridian stretch, :func:`hpam_core.energy._rubber_link`,
 here with the cylinder as reference), the two fiber integrals by the midpoint rule (O(M^-2)).
 At fixed height h the equilibrium maximises f = p V - E_rubber over (r_1..r_{M-2}, c) subject to
 length = b and winding = Phi (scipy SLSQP with exact gradients); the axial force is the envelope
 derivative F = -df*/dh, from the KKT multipliers (least squares on the stationarity condition).
 
-Limits: t = 0 and h0 / r -> infinity give the Chou-Hannaford cylinder (the ends' share of the
-length vanishes): benchmarks/bench_muscle_types.py prints the relative error against length.
+Limits: benchmarks/bench_muscle_types.py prints the force against the Chou-Hannaford cylinder's
+with length (t = 0). The error falls from -90 % at h/D = 0.5 to -29 % at h/D = 2, but the model
+does not converge to the uniform cylinder: from h/D ~ 3-4 its optimum is a bulge (middle radius
+1.1-1.3 x the cylinder's, necks by the lids) with a force above Chou-Hannaford's, and beyond
+SLSQP stops at non-stationary points (reported as not converged). A frictionless braid whose
+winding can redistribute along the length makes the uniform cylinder a saddle of pV; a real
+braid's friction and the tube's shear (not in this axisymmetric model) hold it uniform. So
+this is a short-muscle model (h/D <~ 2, where the paper's muscle is, h/D = 1).
 Fiber bending and stretch are neglected (a nylon braid: its strand count, diameter and modulus
 then do not enter; a stated assumption).
 
@@ -144,11 +150,20 @@ class _Problem:
             mu=np.array([merged[a] for a in merged]), alpha=np.array(list(merged)))
         self.b = d.fiber_length_mm
         self.Phi = d.winding_rad
+        # mirror symmetry about mid-height (symmetric lids): interior node i and M-1-i share
+        # one unknown; S maps the unknowns to the interior radii
+        n_int = self.M - 2
+        k = (self.M - 1) // 2
+        S = np.zeros((n_int, k))
+        for i in range(1, self.M - 1):
+            S[i - 1, min(i, self.M - 1 - i) - 1] = 1.0
+        self.S = S
+        self.n = k
 
     def _r(self, x):
         r = np.empty(self.M)
         r[0] = r[-1] = self.d.r_mm
-        r[1:-1] = x[:-1] * self.d.r_mm
+        r[1:-1] = (self.S @ x[:-1]) * self.d.r_mm
         return r, x[-1] * self.d.r_mm
 
     def parts(self, x, h):
@@ -184,9 +199,10 @@ class _Problem:
         Jl[1:] += dm_drb * rm / s + 0.5 * dl_drm
         Jp[:-1] += dm_dra * c / (rm * s) + 0.5 * dp_drm
         Jp[1:] += dm_drb * c / (rm * s) + 0.5 * dp_drm
-        grad = np.concatenate([gr[1:-1] * R0, [0.0]])
-        J = np.array([np.concatenate([Jl[1:-1] * R0, [dl_dc.sum() * R0]]),
-                      np.concatenate([Jp[1:-1] * R0, [dp_dc.sum() * R0]])])
+        St = self.S.T
+        grad = np.concatenate([St @ gr[1:-1] * R0, [0.0]])
+        J = np.array([np.concatenate([St @ Jl[1:-1] * R0, [dl_dc.sum() * R0]]),
+                      np.concatenate([St @ Jp[1:-1] * R0, [dp_dc.sum() * R0]])])
         cons = np.array([dl.sum() - self.b, dp.sum() - self.Phi])
         return f, grad, cons, J, v.sum(), r, z, c
 
@@ -201,7 +217,7 @@ def solve_mckibben(d: McKibbenDesign, p_kpa: float, h_mm: float,
         raise ValueError(f"h_mm must be in (0, {d.h_mm}] (the relaxed braid), got {h_mm}")
     P = _Problem(d, p)
     scale = P.p * math.pi * d.r_mm ** 2 * d.h_mm
-    n = P.M - 2
+    n = P.n
     if x0 is None:
         x0 = np.concatenate([np.ones(n), [math.sin(math.radians(d.theta0_deg))]])
     cache = {}

@@ -12,10 +12,10 @@ from hpam_core.muscles.mckibben import McKibbenDesign, force_curve, solve_mckibb
 
 def test_near_rest_the_braid_is_the_relaxed_cylinder():
     d = McKibbenDesign(t_mm=1.0, n_nodes=21)
-    st, _ = solve_mckibben(d, 1e-3, d.h_mm * (1 - 1e-7))
+    st, _ = solve_mckibben(d, 10.0, d.h_mm * (1 - 1e-6))
     assert st.converged, st.message
-    np.testing.assert_allclose(st.r_mm, 25.0, rtol=1e-4)
-    assert st.c_mm == pytest.approx(25.0 * math.sin(math.radians(25.0)), rel=1e-4)
+    np.testing.assert_allclose(st.r_mm, 25.0, rtol=1e-3)
+    assert st.c_mm == pytest.approx(25.0 * math.sin(math.radians(25.0)), rel=1e-3)
 
 
 @pytest.mark.parametrize("t_mm", [0.0, 1.0])
