@@ -173,6 +173,25 @@ def section_calibrate() -> None:
         print(f"{name:14} {start:8.3f} {c.values[0]:9.4f} [{lo:9.4f}, {hi:9.4f}] "
               f"{c.residuals_before[0]:9.3f} {c.residuals_after[0]:9.1e}  {c.message[:24]}"
               f" ({time.process_time() - t0:.1f} s CPU)")
+        if name == "ogden_scale":
+            print(f"{'':14} small-strain shear modulus {1e3 * base.ogden.mu0_mpa:.2f} kPa (Table 1)"
+                  f" -> {1e3 * c.design.ogden.mu0_mpa:.0f} kPa fitted (natural rubber, Ogden "
+                  f"1972: {1e3 * NATURAL_RUBBER.mu0_mpa:.0f} kPa)")
+    print("McKibben (no exact sensitivities for its SLSQP model: a 1-D root on the rubber scale)")
+    from scipy.optimize import brentq
+
+    for name, h, lid in (("lids outside", 50.0, 0.0), ("2 x 5.5 mm lids", 39.0, 5.5)):
+        def miss(log_k, h=h, lid=lid):
+            d = McKibbenDesign(h_mm=h, lid_mm=lid, ogden=_scaled(float(np.exp(log_k))))
+            try:
+                return _free_overall(d)[1] - 0.060
+            except RuntimeError:  # no contraction above eps = 0.002: far too stiff
+                return -0.060
+
+        t0 = time.process_time()
+        k = float(np.exp(brentq(miss, 0.0, np.log(30.0), xtol=1e-4)))
+        print(f"  {name:16} rubber modulus x {k:7.2f} gives the measured 6.0 % overall "
+              f"({time.process_time() - t0:.0f} s CPU)")
     print()
     print("== calibration on a synthetic lab curve (the model at ogden_scale 1.6, alpha 56 deg,")
     print("   force +-1 N and eps +-0.2 % noise, seed 0; 2 held-out points)")
