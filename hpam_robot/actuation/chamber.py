@@ -20,10 +20,17 @@ at F(eps_floor), so the volume continues linearly with the slope dV/deps at eps_
 V has an infinite slope at eps = 0, as F does). Work and p dV then agree there too.
 
 At p = 0 the tables hold the relaxed volume at every eps (a convention: an unpressurised
-contracted muscle is slack, its shape undefined). The gas model takes instead the volume at the
-first grid pressure (1 kPa with the default grid): a slack muscle holds the volume of its shape at
-vanishing pressure, so the first pressure cell has no fake compliance. How a real slack bladder
-folds (and how much gas it takes before the pressure rises) is not modelled.
+contracted muscle is slack, its shape undefined), and below ~1 kPa the table's shapes move fast
+with p (V(eps = 0.1) rises from 82 cm^3 at 0 to 108 at 0.13 kPa and 120 at 1 kPa: the
+convention, interpolated, and the rubber holding the shape against a vanishing pressure). The
+gas model takes instead, at every p below ``P_SLACK_KPA`` = 1 kPa, the volume at 1 kPa: a slack
+muscle holds the volume of its shape at vanishing pressure, so the lowest pressures carry no
+compliance. The floor is in kPa, not in grid cells, so the model does not change with the
+curves' pressure resolution (it did: with the first cell only flattened, the default gait's
+speed was 19.29 mm/s at n_p = 50 and 200, 19.21 at 300, 13.2 at 400 and 0.01 at 800,
+``benchmarks/bench_frontier_worm.py``); on the default grid (1 kPa steps) both rules give the
+same nodes. How a real slack bladder folds (and how much gas it takes before the pressure
+rises) is not modelled.
 
 Units: L in m, p in kPa (gauge), V in m^3, time in s.
 """
@@ -38,6 +45,8 @@ from numpy.typing import NDArray
 from .bank import MuscleCurves
 from .pneumatics import R_LINEAR, GasConfig, gas_rate_bound_per_s, mass_flow_kg_s
 
+P_SLACK_KPA = 1.0
+"""Below this pressure (kPa) the chamber keeps the volume it has at it (module docstring)."""
 _FD_EPS = 1e-4  # central-difference step of dV/deps at eps_floor (table interpolation is C^1)
 
 
@@ -65,7 +74,7 @@ def volume_nodes_m3(table, curves: MuscleCurves) -> NDArray:
         raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
             "the gas model needs the muscle's volume: the table must have "
             "volume_mm3(eps, p_kpa) (hpam_core.table.ForceTable has)")
-    e, p = curves.eps_nodes, curves.p_nodes_kpa
+    e, p = curves.eps_nodes, np.maximum(curves.p_nodes_kpa, min(P_SLACK_KPA, curves.p_kpa_max))
     fl = curves.resolution.eps_floor
     E, P = np.meshgrid(np.maximum(e, fl), p)
     V = np.asarray(fn(E, P), dtype=float) * 1e-9
@@ -73,11 +82,9 @@ def volume_nodes_m3(table, curves: MuscleCurves) -> NDArray:
         * (1e-9 / (2 * _FD_EPS))
     below = e < fl
     V[:, below] += (e[below] - fl)[None, :] * slope[:, None]
-    # p = 0: the table's convention is the relaxed volume at every eps, which would make the
-    # first pressure cell a fake compliance (a muscle held at eps = 0.05 gains ~29 cm^3 from
-    # p = 0 to 0.1 kPa). A slack muscle is taken to hold the volume of its shape at vanishing
-    # pressure, the first grid pressure's (dV/dp = 0 in the first cell).
-    V[0] = V[1]
+    # p < P_SLACK_KPA (p = 0 included) hold the volume at P_SLACK_KPA (module docstring): the
+    # table's relaxed volume at p = 0 would be a fake compliance (a muscle held at eps = 0.05
+    # gains ~29 cm^3 from p = 0 to 0.1 kPa)
     if not (np.all(np.isfinite(V)) and np.all(V > 0.0)):
         raise ValueError("the table's volume must be finite and > 0 on the grid")
     return V

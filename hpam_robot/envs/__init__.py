@@ -3,6 +3,8 @@
 ``import hpam_robot`` registers them (:func:`register_envs`, idempotent):
 
 - ``hpam/Worm-v0``: :class:`hpam_robot.envs.worm_v0.WormEnv`, a peristaltic worm in a pipe;
+- ``hpam/Worm-v1``: the same env with the defaults chosen on the run time against error frontier
+  (:data:`ENV_KWARGS`: 2 wall pads per muscle; ``benchmarks/bench_frontier_worm.py``);
 - ``hpam/Arm-v1``: :class:`hpam_robot.envs.arm_v1.ArmEnv`, a reaching arm of h-PAM stages (soft
   when vented);
 - ``hpam/Arm-v0``: the same env with the v0 arm (a preload that makes the vented arm rigid).
@@ -27,17 +29,20 @@ from __future__ import annotations
 
 ENV_IDS = {
     "hpam/Worm-v0": "hpam_robot.envs.worm_v0:WormEnv",
+    "hpam/Worm-v1": "hpam_robot.envs.worm_v0:WormEnv",
     "hpam/Arm-v0": "hpam_robot.envs.arm_v0:ArmEnv",
     "hpam/Arm-v1": "hpam_robot.envs.arm_v1:ArmEnv",
 }
 VECTOR_ENTRY_POINTS = {
     "hpam/Worm-v0": "hpam_robot.envs.vector:WormVectorEnv",
+    "hpam/Worm-v1": "hpam_robot.envs.vector:WormVectorEnv",
     "hpam/Arm-v0": "hpam_robot.envs.vector:ArmVectorEnv",
     "hpam/Arm-v1": "hpam_robot.envs.vector:ArmV1VectorEnv",
 }
 
 MAX_EPISODE_STEPS = {
     "hpam/Worm-v0": 500,  # 10 s of simulated time at the default control period, 0.02 s
+    "hpam/Worm-v1": 500,
     "hpam/Arm-v0": 100,  # 2 s at 0.02 s
     "hpam/Arm-v1": 100,
 }
@@ -45,6 +50,16 @@ MAX_EPISODE_STEPS = {
 this many steps (``spec.max_episode_steps``); ``gymnasium.make(id, max_episode_steps=n)`` or
 ``gymnasium.make_vec(id, ..., max_episode_steps=n)`` sets another count. At another control
 period the same simulated time is ``round(seconds / dt)`` steps (``dt``: the env's attribute)."""
+
+ENV_KWARGS = {
+    "hpam/Worm-v1": {"n_pads": 2},
+}
+"""Registered keyword arguments (Gymnasium's ``kwargs``: defaults of ``make`` and ``make_vec``
+that the caller's own arguments override). Worm-v1 is Worm-v0 with 2 wall pads per muscle (v0:
+4): the contacts are the step's largest cost; ~1.6-1.8 x the simulated seconds per CPU second,
+gait speed within 0.2 % of the converged reference with the default valve and the gas model
+(``benchmarks/bench_frontier_worm.py``; why not a larger timestep: the version history in
+:class:`hpam_robot.envs.worm_v0.WormEnv`)."""
 
 
 def register_envs() -> None:
@@ -55,9 +70,10 @@ def register_envs() -> None:
         if env_id not in gymnasium.registry:
             gymnasium.register(id=env_id, entry_point=entry_point,
                                max_episode_steps=MAX_EPISODE_STEPS[env_id],
+                               kwargs=dict(ENV_KWARGS.get(env_id, {})),
                                vector_entry_point=VECTOR_ENTRY_POINTS[env_id])
 
 
 register_envs()
 
-__all__ = ["ENV_IDS", "MAX_EPISODE_STEPS", "VECTOR_ENTRY_POINTS", "register_envs"]
+__all__ = ["ENV_IDS", "ENV_KWARGS", "MAX_EPISODE_STEPS", "VECTOR_ENTRY_POINTS", "register_envs"]

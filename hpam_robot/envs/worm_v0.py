@@ -1,4 +1,5 @@
-"""``hpam/Worm-v0``: a peristaltic h-PAM worm crawling along a pipe."""
+"""``hpam/Worm-v0`` and ``hpam/Worm-v1``: a peristaltic h-PAM worm crawling along a pipe (one
+env class; v1 is registered with other defaults, see the version history)."""
 
 from __future__ import annotations
 
@@ -131,6 +132,7 @@ class WormEnv(MuscleEnv):
     | friction                 | 0.6            | pad-wall friction coefficient, in [0, 3] |
     | floor_friction           | 0.6            | Coulomb coefficient of the worm's weight on the pipe floor, in [0, 3]; None: worm_config's (WormConfig's default is 0.6 too) |
     | pipe_ahead_m             | 2.0            | pipe beyond the head at the start (m), in [0, 100] (a fast gait covers < 1 m in 10 s); None: worm_config's |
+    | n_pads                   | None (4)       | wall pads per muscle, in [1, 12] (a divisor of ``n_wall_sides``, 12); None: worm_config's (v1: 2) |
     | worm_config              | None           | a :class:`WormConfig` for every other model parameter; the arguments above override its fields unless passed as None |
     | timestep_s               | 1e-4           | physics timestep (s) (WormConfig's range) |
     | control_period_s         | None (0.02)    | seconds per env step, a multiple of timestep_s, in (0, 10] |
@@ -167,6 +169,20 @@ class WormEnv(MuscleEnv):
 
     ## Version History
 
+    - v1: the defaults chosen on the worm's run time against error frontier
+      (``benchmarks/bench_frontier_worm.py``; registered as keyword arguments,
+      :data:`hpam_robot.envs.ENV_KWARGS`): ``n_pads`` 2 wall pads per muscle (v0: 4), on
+      opposite sides, pressing the wall with the same total force p * A (N / 2 each);
+      everything else is v0's. Contacts are the step's largest cost: 1.6-1.8 x v0's simulated
+      seconds per CPU second; on the default gait (4 s) the speed is within 0.2 % of the
+      converged reference (dt = 1.25e-5 s, 4 x finer curves) with the default valve and with
+      the gas model (v0: 0.05 %), muscle-force traces within 1.7 % RMS (v0: 0.3-0.7 %). The
+      timestep stays 1e-4 s: 2e-4 s would give 2.9 x more but is within 2 % for the default
+      valve only (+0.8 %; the gas model -2.3 %): MuJoCo's floor of 2 timestep on the
+      constraints' time constant softens fiber limits and contacts (4e-4 s, v0 2e-4 s), which
+      alone moves the speed 1-2 % and the force traces 10 %, and 2e-4 s sits at 0.9 x the
+      stability guard's bound (faster valves are refused). ``timestep_s=2e-4`` is there for
+      runs where that is acceptable.
     - v0: initial version.
     """
 
@@ -185,6 +201,7 @@ class WormEnv(MuscleEnv):
         friction: float | None = None,
         floor_friction: float | None = 0.6,
         pipe_ahead_m: float | None = 2.0,
+        n_pads: int | None = None,
         worm_config: WormConfig | None = None,
         timestep_s: float | None = None,
         control_period_s: float | None = None,
@@ -209,7 +226,7 @@ class WormEnv(MuscleEnv):
             changes["n_muscles"] = _common.check_int("n_segments", n_segments, 1, 32)
         for name, value in (("pipe_radius_m", pipe_radius_m), ("friction", friction),
                             ("floor_friction", floor_friction), ("pipe_ahead_m", pipe_ahead_m),
-                            ("timestep_s", timestep_s)):
+                            ("n_pads", n_pads), ("timestep_s", timestep_s)):
             if value is not None:
                 changes[name] = value
         super().__init__(

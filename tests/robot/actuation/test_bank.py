@@ -123,3 +123,20 @@ def test_unpressurised_hanging_mass_stays_within_the_fibre_limit(design, curves)
     h = design.h_max_mm * 1e-3
     assert rig.data.ten_length[0] <= h * 1.005
     assert rig.data.ten_length[0] >= h * 0.999  # and it is at the limit (no pressure)
+
+
+def test_curve_refinement_converges_at_second_order(table):
+    """Bilinear resampling: doubling n_eps and n_p together divides the RMS force error against
+    the table by ~4 (>= 3 asserted); at the default grid (512 x 50) the largest error is < 1e-4
+    of F_max."""
+    rng = np.random.default_rng(0)
+    p = rng.uniform(5.0, 50.0, 2000)
+    E = np.maximum(rng.uniform(0.02, 0.9, 2000) * table.eps_max(p), 0.02)
+    F = np.asarray(table.lookup(E, p)[0])
+    rms, worst = [], 0.0
+    for ne, npp in ((128, 12), (256, 25), (512, 50)):
+        d = MuscleCurves(table, resolution=CurveResolution(ne, npp)).force_n(E, p) - F
+        rms.append(np.sqrt(np.mean(d ** 2) / np.mean(F ** 2)))
+        worst = np.max(np.abs(d)) / F.max()
+    assert rms[0] / rms[1] >= 3.0 and rms[1] / rms[2] >= 3.0
+    assert worst < 1e-4

@@ -152,3 +152,24 @@ def test_env_actions_are_regulator_setpoints_with_the_gas_model():
     assert env.unwrapped.robot.model.actuator_dyntype[bank.actuator_ids[0]] == 7  # user: gas
     with pytest.raises(ValueError, match="regulator"):
         gym.make("hpam/Worm-v0", n_segments=2, gas=GasConfig(command="valve"))
+
+
+def test_gas_model_does_not_depend_on_the_pressure_grid(table):
+    """Below P_SLACK_KPA the chamber holds its volume at P_SLACK_KPA whatever the curves' n_p, so
+    a contracted, still muscle fills at the same rate on a 1 kPa and a 0.125 kPa grid (with only
+    the first cell flattened, the fine grid's cells below 1 kPa added ~10 cm^3 of compliance and
+    the worm's gait speed fell from 19.3 to 13 mm/s at n_p = 400)."""
+    from hpam_robot.actuation.bank import CurveResolution
+    from hpam_robot.actuation.chamber import P_SLACK_KPA
+
+    rates = []
+    for n_p in (50, 400):
+        cv = MuscleCurves(table, resolution=CurveResolution(n_eps=512, n_p=n_p))
+        ch = ChamberModel(GasConfig(), cv)
+        p = np.array([0.0, 0.3, 0.7 * P_SLACK_KPA])
+        L = np.full(3, cv.h_max_m * (1.0 - 0.1))
+        rates.append(ch.pressure_rate_kpa_s(p, np.full(3, 50.0), L, np.zeros(3)))
+        V = ch.volume_nodes
+        assert np.all(V[cv.p_nodes_kpa <= P_SLACK_KPA] == V[np.argmax(cv.p_nodes_kpa >=
+                                                                       P_SLACK_KPA)])
+    np.testing.assert_allclose(rates[1], rates[0], rtol=1e-9)

@@ -74,6 +74,22 @@ def test_zero_friction_conserves_momentum_and_does_not_advance(worm_curves, worm
     assert abs(tr.advance_m()) < 0.01 * abs(gait_run.advance_m())
 
 
+@pytest.mark.parametrize("integrator", ["euler", "implicitfast"])
+@pytest.mark.parametrize("dt", [1e-4, 2e-4])
+def test_zero_friction_conserves_momentum_at_the_v1_defaults(table, integrator, dt):
+    """Worm-v1's model (2 pads) and its faster variant (dt 2e-4 s) without friction: no tendon damping (joint damping
+    only), so implicitfast conserves the axial momentum as Euler does (model notes: tendon
+    damping under implicitfast did not)."""
+    import mujoco
+
+    cfg = WormConfig(friction=0.0, floor_friction=0.0, timestep_s=dt, n_pads=2)
+    w0 = Worm(cfg, table)
+    w0.model.opt.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{integrator.upper()}")
+    tr = simulate(w0, TravellingWave(), 1.0)
+    assert tr.wall_force_n.max() > 50.0  # the pads pressed the wall
+    assert np.abs(tr.momentum_kg_m_s).max() < 1e-6  # kg m/s; muscle forces are ~100 N
+
+
 @pytest.mark.slow
 def test_default_gait_ten_seconds(worm):
     """The issue's criterion: 10 s of the default gait, >= one stroke (eps_max h_max) per cycle."""

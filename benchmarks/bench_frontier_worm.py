@@ -1,0 +1,255 @@
+"""The worm's run time against error: timestep, integrator, curve resolution, contact fidelity,
+valve model (issue 11, "Run time against error, per scene").
+
+Every row is the default worm (WormConfig) crawling the default gait (TravellingWave: T = 1 s,
+lag 1/6, duty 1/3, 50 kPa; commands every 10 ms) from rest, with one setting changed. It prints
+
+- CPU s (``time.process_time()`` of the stepping loop: on this shared 2-core machine wall time
+  moves with the load, CPU time much less), physics steps per CPU s and simulated seconds per
+  CPU s (x realtime: what a user waits for);
+- setup CPU s (curves + compile: what the curve resolution costs);
+- the gait speed (centroid advance / run time, mm/s) and its error against the reference;
+- the muscle-force trace error: RMS over the 10 ms samples and muscles of F - F_ref, relative to
+  the RMS of F_ref (it grows with run time where the trajectories drift apart: a trace measure,
+  stricter than the speed);
+- the stability guard's verdict (hpam_robot.actuation.stability) at that configuration.
+
+The reference of a valve model is the same physical model (same constraint time constant
+2e-4 s, same eps_floor, same contacts) at dt = 1.25e-5 s with curves refined 4 x in eps and
+p (CurveResolution(2048, 200)); its convergence is shown first: halving dt and doubling the
+curve grid again each move the speed by well under 1 %. Above dt = 1e-4 s the constraint time
+constant follows 2 dt (WormConfig: MuJoCo allows no stiffer), so those rows carry that
+softening too: it is what a user gets by changing only the timestep.
+
+Physical model choices (the valve model: ideal, first-order lags, the gas model) are printed as
+sensitivities of the speed against the lag-50 ms reference (Worm-v0's valve), apart from the
+numerical error each has against its own reference. The guard claim extended to these axes:
+every configuration the guard accepts is within 5 % of its own valve's reference speed.
+
+Run: ``.venv/bin/python benchmarks/bench_frontier_worm.py [--quick] [--valves lag,gas]``
+(``--quick``: 2 s runs, fewer rows; the full run is 4 s of simulated time per row, ~40 rows,
+about 3 CPU minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from hpam_core.table import get_table
+from hpam_robot.actuation.bank import CurveResolution
+from hpam_robot.actuation.pneumatics import GasConfig
+from hpam_robot.control.gait import TravellingWave
+from hpam_robot.robots.worm import DEFAULT_LIMIT_TIMECONST_S, Worm, WormConfig
+
+CONTROL_DT_S = 0.01
+REF_DT_S = 1.25e-5
+REF_RES = CurveResolution(n_eps=2048, n_p=200)
+TOLERANCE = 0.05  # the guard's promise: accepted runs within 5 % of the reference speed
+DEFAULT_TOL = 0.02  # the issue's target for chosen defaults (gait speed)
+CHOSEN = "2 pads, 12 sides"  # hpam/Worm-v1 (hpam_robot.envs.ENV_KWARGS)
+
+INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One configuration: config changes, curve resolution, integrator, cone, valve."""
+
+    label: str
+    axis: str
+    config: dict = field(default_factory=dict)
+    resolution: CurveResolution = field(default_factory=CurveResolution)
+    integrator: str = "euler"
+    cone: str = "pyramidal"
+
+
+@dataclass(frozen=True)
+class Run:
+    speed_mm_s: float
+    force_n: np.ndarray  # (samples, n)
+    cpu_s: float
+    setup_cpu_s: float
+    steps: int
+    guard_ok: bool
+    dt_max_s: float
+    duration_s: float
+
+
+def run(case: Case, valve: dict, dur: float, table) -> Run:
+    cfg = WormConfig().with_(**case.config)
+    t0 = time.process_time()
+    curves = Worm.make_curves(table, cfg, case.resolution)
+    w = Worm(cfg, curves=curves, stability="off", **valve)
+    setup = time.process_time() - t0
+    w.model.opt.integrator = INTEGRATORS[case.integrator]
+    if case.cone == "elliptic":
+        w.model.opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    w.reset()
+    g = TravellingWave()
+    nsub = round(CONTROL_DT_S / cfg.timestep_s)
+    if abs(nsub * cfg.timestep_s - CONTROL_DT_S) > 1e-12:
+        raise ValueError(f"timestep {cfg.timestep_s} must divide {CONTROL_DT_S}")
+    n_ctrl = round(dur / CONTROL_DT_S)
+    bank = w.bank
+    forces = np.empty((n_ctrl, w.n))
+    x0 = w.centroid_x()
+    t1 = time.process_time()
+    for i in range(n_ctrl):
+        bank.set_command(g.command_kpa(i * CONTROL_DT_S, w.n))
+        bank.step(nsub)
+        forces[i] = bank.force_n
+    cpu = time.process_time() - t1
+    v = (w.centroid_x() - x0) / dur * 1e3
+    a = w.stability
+    return Run(v, forces, cpu, setup, nsub * n_ctrl, a.ok, a.dt_max_s, dur)
+
+
+def trace_error(f: np.ndarray, ref: np.ndarray) -> float:
+    return float(np.sqrt(np.mean((f - ref) ** 2)) / np.sqrt(np.mean(ref ** 2)))
+
+
+def numeric_cases(quick: bool) -> list[Case]:
+    out = [Case("today (dt 1e-4, euler, 512x50, 4 pads)", "default")]
+    dts = [5e-5, 2e-4, 5e-4, 1e-3] if quick else [2.5e-5, 5e-5, 2e-4, 2.5e-4, 5e-4, 1e-3]
+    out += [Case(f"dt {dt:g}", "timestep", {"timestep_s": dt}) for dt in dts]
+    # dt = 2e-4 s cannot keep today's constraint time constant (2e-4 s is below MuJoCo's 2 dt
+    # floor): this row separates the softening (4e-4 s) from the timestep itself
+    out.append(Case("dt 1e-4, constraints 4e-4 s", "timestep", {"limit_timeconst_s": 4e-4}))
+    for integ in ("implicitfast", "rk4"):
+        for dt in ((1e-4, 2e-4) if quick or integ == "rk4" else (1e-4, 2e-4, 5e-4)):
+            out.append(Case(f"{integ} dt {dt:g}", "integrator", {"timestep_s": dt},
+                            integrator=integ))
+    for ne, npp in ([(64, 50), (128, 50), (512, 10), (2048, 200)] if quick else
+                    [(64, 50), (128, 50), (256, 50), (1024, 50), (512, 10), (512, 25),
+                     (512, 100), (256, 25), (2048, 200)]):
+        out.append(Case(f"curves {ne}x{npp}", "curves", resolution=CurveResolution(ne, npp)))
+    contact = [("2 pads, 12 sides", {"n_pads": 2}), ("3 pads, 12 sides", {"n_pads": 3}),
+               ("4 pads, 8 sides", {"n_wall_sides": 8}),
+               ("4 pads, 24 sides", {"n_wall_sides": 24}),
+               ("pipe rings 0.25 m", {"pipe_segment_m": 0.25})]
+    if quick:
+        contact = contact[:1] + contact[2:3]
+    out += [Case(label, "contact", kw) for label, kw in contact]
+    out.append(Case("elliptic cones", "contact", cone="elliptic"))
+    # candidate defaults: the cheapest rows within the target, combined
+    out.append(Case("dt 2e-4, 4 pads 8 sides", "candidate",
+                    {"timestep_s": 2e-4, "n_wall_sides": 8}))
+    out.append(Case("dt 2e-4, 3 pads 12 sides", "candidate", {"timestep_s": 2e-4, "n_pads": 3}))
+    out.append(Case("dt 2e-4, 2 pads 12 sides", "candidate", {"timestep_s": 2e-4, "n_pads": 2}))
+    return out
+
+
+def valves(names: list[str]) -> list[tuple[str, dict]]:
+    table = {"lag": ("lag 50 ms (v0)", {"valve_tau_s": 0.05}),
+             "gas": ("gas (defaults)", {"gas": GasConfig()})}
+    return [table[n] for n in names]
+
+
+def reference_study(valve: dict, dur: float, table, quick: bool) -> Run:
+    """The reference and its two refinements (dt / 2, curves x 2); returns the reference."""
+    lim = {"limit_timeconst_s": DEFAULT_LIMIT_TIMECONST_S}
+    refs = [("reference dt 1.25e-5, curves 2048x200", Case("ref", "ref",
+                                                         {"timestep_s": REF_DT_S, **lim},
+                                                         REF_RES)),
+            ("dt / 2 = 6.25e-6", Case("dt/2", "ref", {"timestep_s": REF_DT_S / 2, **lim},
+                                      REF_RES)),
+            ("curves x 2 = 4096x400", Case("res x2", "ref", {"timestep_s": REF_DT_S, **lim},
+                                           CurveResolution(4096, 400))),
+            ("dt x 2 = 2.5e-5 (coarser)", Case("dt x2", "ref", {"timestep_s": 2 * REF_DT_S,
+                                                                 **lim}, REF_RES))]
+    if quick:
+        refs = refs[:1] + refs[3:]
+    print(f"{'reference and refinements':40} {'speed mm/s':>11} {'vs ref':>9} "
+          f"{'F trace err':>12} {'CPU s':>7}")
+    ref = None
+    for label, case in refs:
+        r = run(case, valve, dur, table)
+        ref = ref or r
+        print(f"{label:40} {r.speed_mm_s:11.3f} {(r.speed_mm_s - ref.speed_mm_s) / abs(ref.speed_mm_s):9.3%} "
+              f"{trace_error(r.force_n, ref.force_n):12.2e} {r.cpu_s:7.1f}", flush=True)
+    return ref
+
+
+def print_rows(rows) -> None:
+    """The table; ``*`` marks the frontier: guard-accepted rows that no faster accepted row
+    beats on speed error (ties within 0.1 %: the faster wins)."""
+    acc = sorted((r for r in rows if r[1].guard_ok), key=lambda r: -r[1].duration_s / r[1].cpu_s)
+    front, best = set(), float("inf")
+    for case, _, err, _ in acc:
+        if abs(err) < best - 1e-3:
+            front.add(case.label)
+            best = abs(err)
+    print(f"{'case':40} {'axis':>10} {'guard':>6} {'CPU s':>6} {'steps/s':>8} "
+          f"{'x rt':>6} {'setup s':>7} {'speed':>7} {'err':>7} {'F err':>7}")
+    for case, r, err, ferr in rows:
+        mark = "*" if case.label in front else " "
+        print(f"{mark}{case.label:39} {case.axis:>10} {'ok' if r.guard_ok else 'refuse':>6} "
+              f"{r.cpu_s:6.2f} {r.steps / r.cpu_s:8.0f} {r.duration_s / r.cpu_s:6.2f} "
+              f"{r.setup_cpu_s:7.2f} {r.speed_mm_s:7.2f} {err:7.2%} {ferr:7.1%}")
+    today = rows[0][1]
+    for case, r, err, _ in rows:
+        if case.label == CHOSEN:
+            print(f"chosen defaults (Worm-v1: {CHOSEN}): speed error {err:.2%} "
+                  f"({'within' if abs(err) <= DEFAULT_TOL else 'BEYOND'} the {DEFAULT_TOL:.0%} target), "
+                  f"{r.steps / r.cpu_s:.0f} steps/s and {r.duration_s / r.cpu_s:.2f} x realtime "
+                  f"against today's {today.steps / today.cpu_s:.0f} steps/s and "
+                  f"{today.duration_s / today.cpu_s:.2f} x: {today.cpu_s / r.cpu_s:.2f} x faster "
+                  "per simulated second (same process)", flush=True)
+
+
+def main(quick: bool, valve_names: list[str]) -> None:
+    table = get_table(WormConfig().design)
+    dur = 2.0 if quick else 4.0
+    print(f"== Worm: run time against error ({dur:g} s runs of the default gait; CPU time "
+          "(time.process_time) of the stepping loop)")
+    bad, accepted, lag_ref = 0, 0, None
+    for vlabel, vkw in valves(valve_names):
+        print(f"\n-- valve: {vlabel}")
+        ref = reference_study(vkw, dur, table, quick)
+        if lag_ref is None and "valve_tau_s" in vkw:
+            lag_ref = ref
+        cases = numeric_cases(quick)
+        rows = []
+        for case in cases:
+            r = run(case, vkw, dur, table)
+            err = (r.speed_mm_s - ref.speed_mm_s) / abs(ref.speed_mm_s)
+            rows.append((case, r, err, trace_error(r.force_n, ref.force_n)))
+            if r.guard_ok:
+                accepted += 1
+                bad += abs(err) > TOLERANCE
+        print_rows(rows)
+    if lag_ref is not None:
+        print(f"\n-- valve model as a sensitivity (dt = 2.5e-5 s, curves 2048x200: converged for "
+              f"every valve), speed against the lag-50 ms reference {lag_ref.speed_mm_s:.2f} mm/s")
+        sens = [("ideal valve", {"valve_tau_s": 0.0}), ("lag 5 ms", {"valve_tau_s": 0.005}),
+                ("lag 200 ms", {"valve_tau_s": 0.2}), ("gas (defaults)", {"gas": GasConfig()}),
+                ("gas, C x 4", {"gas": GasConfig(sonic_conductance_dm3_s_bar=2.0)})]
+        if quick:
+            sens = sens[:1] + sens[3:4]
+        c = Case("sens", "valve", {"timestep_s": 2.5e-5}, REF_RES)
+        for label, kw in sens:
+            r = run(c, kw, dur, table)
+            print(f"{label:40} {r.speed_mm_s:11.2f} "
+                  f"{(r.speed_mm_s - lag_ref.speed_mm_s) / abs(lag_ref.speed_mm_s):9.1%}",
+                  flush=True)
+    print(f"\nguard: accepted configurations beyond {TOLERANCE:.0%} of their valve's reference: "
+          f"{bad} of {accepted}")
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--valves", default="lag,gas", help="comma list of: lag, gas")
+    a = ap.parse_args()
+    main(a.quick, a.valves.split(","))
