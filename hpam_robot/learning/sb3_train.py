@@ -77,7 +77,7 @@ def train(algo: str, venv, *, run_dir: Path, seed: int, minutes: float | None,
         def _on_step(self) -> bool:
             t = time.perf_counter() - self.t0
             if t >= self.next_log:
-                self.next_log += progress_s
+                self.next_log = (t // progress_s + 1) * progress_s  # one line per period
                 eps = adapter.episodes[-20:]
                 mean_r = np.mean([e["r"] for e in eps]) if eps else float("nan")
                 env_s = adapter.env_time_s - self.env_time0
@@ -87,7 +87,7 @@ def train(algo: str, venv, *, run_dir: Path, seed: int, minutes: float | None,
                     f"the time ({adapter.env_steps / max(env_s, 1e-9):7.0f} steps/s in the env)",
                     flush=True)
             if t >= self.next_ckpt:
-                self.next_ckpt += 60.0 * checkpoint_min
+                self.next_ckpt = (t // (60.0 * checkpoint_min) + 1) * 60.0 * checkpoint_min
                 save_policy(self.model, vecnorm, run_dir / "checkpoints",
                             f"policy_{adapter.env_steps}")
             return budget_s is None or t < budget_s
