@@ -184,7 +184,7 @@ def main(argv=None) -> int:
             f"distance at the end of the {steps_per_episode}-step episode (ReachController: after "
             "its corrections, from the relaxed arm, ideal valves).")
     text = runs.write_markdown_table(run / "eval.md", cols, rows,
-                                     title=f"# Arm-v0 evaluation\n\n{note}")
+                                     title=f"# {ENV_ID} evaluation\n\n{note}")
     runs.write_json(run / "timing.json", {**timing, "baseline": baseline,
                                           "eval_wall_s": time.perf_counter() - t0})
     print(text)
