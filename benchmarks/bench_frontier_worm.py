@@ -27,8 +27,9 @@ numerical error each has against its own reference. The guard claim extended to 
 every configuration the guard accepts is within 5 % of its own valve's reference speed.
 
 Run: ``.venv/bin/python benchmarks/bench_frontier_worm.py [--quick] [--valves lag,gas]``
-(``--quick``: 2 s runs, fewer rows; the full run is 4 s of simulated time per row, ~40 rows,
-about 3 CPU minutes).
+(``--quick``: 2 s runs, fewer rows; the full run is 4 s of simulated time per row, ~30 rows per
+valve model and their references: about 5 CPU minutes, 15 wall minutes at a load of 10 on 2
+cores). ``*`` marks the frontier: accepted rows no faster accepted row beats on speed error.
 """
 
 from __future__ import annotations
@@ -176,7 +177,8 @@ def reference_study(valve: dict, dur: float, table, quick: bool) -> Run:
     for label, case in refs:
         r = run(case, valve, dur, table)
         ref = ref or r
-        print(f"{label:40} {r.speed_mm_s:11.3f} {(r.speed_mm_s - ref.speed_mm_s) / abs(ref.speed_mm_s):9.3%} "
+        rel = (r.speed_mm_s - ref.speed_mm_s) / abs(ref.speed_mm_s)
+        print(f"{label:40} {r.speed_mm_s:11.3f} {rel:9.3%} "
               f"{trace_error(r.force_n, ref.force_n):12.2e} {r.cpu_s:7.1f}", flush=True)
     return ref
 
@@ -190,7 +192,7 @@ def print_rows(rows) -> None:
         if abs(err) < best - 1e-3:
             front.add(case.label)
             best = abs(err)
-    print(f"{'case':40} {'axis':>10} {'guard':>6} {'CPU s':>6} {'steps/s':>8} "
+    print(f"\n{'case':40} {'axis':>10} {'guard':>6} {'CPU s':>6} {'steps/s':>8} "
           f"{'x rt':>6} {'setup s':>7} {'speed':>7} {'err':>7} {'F err':>7}")
     for case, r, err, ferr in rows:
         mark = "*" if case.label in front else " "
@@ -200,8 +202,9 @@ def print_rows(rows) -> None:
     today = rows[0][1]
     for case, r, err, _ in rows:
         if case.label == CHOSEN:
+            within = "within" if abs(err) <= DEFAULT_TOL else "BEYOND"
             print(f"chosen defaults (Worm-v1: {CHOSEN}): speed error {err:.2%} "
-                  f"({'within' if abs(err) <= DEFAULT_TOL else 'BEYOND'} the {DEFAULT_TOL:.0%} target), "
+                  f"({within} the {DEFAULT_TOL:.0%} target), "
                   f"{r.steps / r.cpu_s:.0f} steps/s and {r.duration_s / r.cpu_s:.2f} x realtime "
                   f"against today's {today.steps / today.cpu_s:.0f} steps/s and "
                   f"{today.duration_s / today.cpu_s:.2f} x: {today.cpu_s / r.cpu_s:.2f} x faster "

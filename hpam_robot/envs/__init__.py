@@ -56,7 +56,7 @@ ENV_KWARGS = {
 }
 """Registered keyword arguments (Gymnasium's ``kwargs``: defaults of ``make`` and ``make_vec``
 that the caller's own arguments override). Worm-v1 is Worm-v0 with 2 wall pads per muscle (v0:
-4): the contacts are the step's largest cost; ~1.6-1.8 x the simulated seconds per CPU second,
+4): the contacts are the step's largest cost; 1.5-1.8 x the simulated seconds per CPU second,
 gait speed within 0.2 % of the converged reference with the default valve and the gas model
 (``benchmarks/bench_frontier_worm.py``; why not a larger timestep: the version history in
 :class:`hpam_robot.envs.worm_v0.WormEnv`)."""

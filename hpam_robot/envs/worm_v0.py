@@ -173,16 +173,16 @@ class WormEnv(MuscleEnv):
       (``benchmarks/bench_frontier_worm.py``; registered as keyword arguments,
       :data:`hpam_robot.envs.ENV_KWARGS`): ``n_pads`` 2 wall pads per muscle (v0: 4), on
       opposite sides, pressing the wall with the same total force p * A (N / 2 each);
-      everything else is v0's. Contacts are the step's largest cost: 1.6-1.8 x v0's simulated
-      seconds per CPU second; on the default gait (4 s) the speed is within 0.2 % of the
-      converged reference (dt = 1.25e-5 s, 4 x finer curves) with the default valve and with
-      the gas model (v0: 0.05 %), muscle-force traces within 1.7 % RMS (v0: 0.3-0.7 %). The
-      timestep stays 1e-4 s: 2e-4 s would give 2.9 x more but is within 2 % for the default
-      valve only (+0.8 %; the gas model -2.3 %): MuJoCo's floor of 2 timestep on the
-      constraints' time constant softens fiber limits and contacts (4e-4 s, v0 2e-4 s), which
-      alone moves the speed 1-2 % and the force traces 10 %, and 2e-4 s sits at 0.9 x the
-      stability guard's bound (faster valves are refused). ``timestep_s=2e-4`` is there for
-      runs where that is acceptable.
+      everything else is v0's. Contacts are the step's largest cost: 1.5-1.8 x v0's simulated
+      seconds per CPU second (one run each, same process). On the default gait (4 s) the speed
+      is within 0.2 % of the converged reference (dt = 1.25e-5 s, 4 x finer curves) with the
+      default valve and with the gas model (v0: 0.05 %), muscle-force traces within 1.7 % RMS
+      (v0: 0.3-0.7 %). The timestep stays 1e-4 s: 2e-4 s (with 2 pads: 3.4 x v0's rate, 2.1-2.3
+      x v1's) is within 2 % for the default valve only (+0.8 %; the gas model -2.3 %): MuJoCo's
+      floor of 2 timestep on the constraints' time constant softens fiber limits and contacts
+      (4e-4 s, v0 2e-4 s), which alone moves the speed 1-2 % and the force traces 10 %, and
+      2e-4 s sits at 0.9 x the stability guard's bound (faster valves are refused).
+      ``timestep_s=2e-4`` is there for runs where that is acceptable.
     - v0: initial version.
     """
 
