@@ -9,9 +9,10 @@ to stepping that world alone with ``mj_step``.
 Table 2: env steps/s (all envs together) of ``hpam/Worm-v0`` and ``hpam/Arm-v0``: the native
 vector env (64 envs, 1 and 2 threads), ``gymnasium.vector.AsyncVectorEnv`` (2 worker
 processes, one env each) and one env, random actions, the same run; "bound" is the physics
-alone (the batch stepping the same worlds, frame_skip steps per env step, 2 threads; "2 x t1":
-twice the 1-thread figure, the two-core bound) and "of bound" the native 2-thread env's share of
-the two-core bound.
+alone on the same trajectory (a fresh Batch replaying the native 2-thread env's recorded states
+and controls, frame_skip steps per env step, on 1 and 2 threads; "2 x t1": twice the 1-thread
+figure, the two-core bound) and "of 2 x t1" the native 2-thread env's share
+of the two-core bound.
 
 The load average is printed with each table: the machine may be shared, so compare ratios.
 Run: ``.venv/bin/python benchmarks/bench_batch.py [--reps R] [--env-steps N] [--quick]``.
@@ -87,11 +88,43 @@ def _env_rate(env, n_steps: int, num: int, rng) -> float:
     return num * n_steps / (time.perf_counter() - t0)
 
 
+class _Recording:
+    """Stands in for a native vector env's Batch: forwards every call and keeps, for each
+    physics call of the env's step, the worlds' state and controls before it (the trajectory)."""
+
+    def __init__(self, batch) -> None:
+        self._batch, self.calls = batch, []
+
+    def step(self, ids, nstep):
+        self.calls.append((list(ids), self._batch.state.copy(), self._batch.bind("ctrl").copy()))
+        return self._batch.step(ids, nstep=nstep)
+
+    def __getattr__(self, name):
+        return getattr(self._batch, name)
+
+
+def _replay_rate(model, calls, nstep: int, nthread: int) -> float:
+    """Env steps/s of bare physics on the recorded trajectory: each call's states and controls
+    set, then ``nstep`` physics steps timed (nothing else)."""
+    b = mujoco.batch.Batch(model, len(calls[0][1]), nthread)
+    state, ctrl, spent, n = b.state, b.bind("ctrl"), 0.0, 0
+    for ids, s, c in calls:
+        state[:] = s
+        ctrl[:] = c
+        t0 = time.perf_counter()
+        b.step(ids, nstep=nstep)
+        spent += time.perf_counter() - t0
+        n += len(ids)
+    return n / spent
+
+
 def env_table(env_steps: int, reps: int) -> None:
     print(f"\n== Env steps/s: native vector env (64 envs) vs AsyncVectorEnv (2 workers) vs one "
           f"env, median of {reps}, {_load()}")
+    print("'bound': bare mujoco.batch physics replaying the native env's own trajectory (its "
+          "states and controls at every env step), on 1 and 2 threads")
     print(f"{'env':13} {'one env':>9} {'async x2':>9} {'native t1':>10} {'native t2':>10} "
-          f"{'bound t2':>9} {'2 x t1':>9} {'of bound':>9}")
+          f"{'bound t1':>9} {'bound t2':>9} {'2 x t1':>9} {'of 2 x t1':>9}")
     for env_id in ("hpam/Worm-v0", "hpam/Arm-v0"):
         rng = np.random.default_rng(0)
         single = gymnasium.make(env_id)
@@ -101,28 +134,28 @@ def env_table(env_steps: int, reps: int) -> None:
                   for t in (1, 2)}
         rates: dict[str, list] = {k: [] for k in ("one", "async", "t1", "t2", "b1", "b2")}
         fs = native[2].frame_skip
-        mus = native[2].envs[0].robot.bank.actuator_ids
-        pmax = native[2].envs[0].p_kpa_max
+        model = native[2].envs[0].model
+        n_native = max(4, env_steps // 8)
         for _ in range(reps):
             rates["one"].append(_env_rate(single, env_steps, 1, rng))
             rates["async"].append(_env_rate(asyn, env_steps, 2, rng))
+            rec = None
             for t in (1, 2):
-                rates[f"t{t}"].append(_env_rate(native[t], max(2, env_steps // 32), 64, rng))
-            for t in (1, 2):  # the physics alone: the same worlds, random pressures
-                native[t].reset(seed=1)
-                native[t].batch.bind("ctrl")[:, mus] = rng.uniform(0, pmax, (64, mus.size))
-                t0 = time.perf_counter()
-                native[t].batch.step(nstep=fs)
-                rates[f"b{t}"].append(64 / (time.perf_counter() - t0))
+                if t == 2:  # record the 2-thread run's trajectory (its cost is outside the bound)
+                    rec = native[t].unwrapped.batch = _Recording(native[t].unwrapped.batch)
+                rates[f"t{t}"].append(_env_rate(native[t], n_native, 64, rng))
+            native[2].unwrapped.batch = rec._batch
+            for t in (1, 2):
+                rates[f"b{t}"].append(_replay_rate(model, rec.calls, fs, t))
         r = {k: float(np.median(v)) for k, v in rates.items()}
         print(f"{env_id:13} {r['one']:9.1f} {r['async']:9.1f} {r['t1']:10.1f} {r['t2']:10.1f} "
-              f"{r['b2']:9.1f} {2 * r['b1']:9.1f} {r['t2'] / (2 * r['b1']):9.2f}")
+              f"{r['b1']:9.1f} {r['b2']:9.1f} {2 * r['b1']:9.1f} {r['t2'] / (2 * r['b1']):9.2f}")
         single.close()
         asyn.close()
         for v in native.values():
             v.close()
     print(f"({_load()} at the end; env steps/s summed over the envs; target: native Worm-v0 "
-          f">= 0.9 of the two-core bound)")
+          f">= 0.9 of twice the one-core bound)")
 
 
 def main() -> None:
