@@ -34,11 +34,18 @@ def live_members(pgid: int) -> list[int]:
     return pids
 
 
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def start_build(cwd: Path) -> subprocess.Popen:
     """Start the build in its own process group (as a shell does) and return once its two
     workers run."""
+    # SIGINT back to its default in the child: a test run started in the background by a
+    # non-interactive shell inherits SIGINT ignored, and Python then installs no Ctrl-C handler
     p = subprocess.Popen([sys.executable, *BUILD], cwd=cwd, start_new_session=True,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         preexec_fn=_default_sigint)  # noqa: PLW1509 (one signal call)
     deadline = time.monotonic() + 60
     while len(live_members(p.pid)) < 3:  # the parent and its 2 workers
         if p.poll() is not None or time.monotonic() > deadline:
