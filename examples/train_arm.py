@@ -90,6 +90,7 @@ def main(argv=None) -> int:
     from hpam_robot.envs import MAX_EPISODE_STEPS
     from hpam_robot.learning import runs
     from hpam_robot.learning.sb3_train import evaluate_policy_fn, save_policy, train
+    from hpam_robot.learning.sb3_vec import make_training_vec
     from hpam_robot.recording import RecordRerun
     from hpam_robot.robots.arm import Arm
 
@@ -98,7 +99,6 @@ def main(argv=None) -> int:
     run = runs.make_run_dir(out, args.overwrite)
     steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]
     env_kwargs = {"n_segments": args.segments}
-    train_kwargs = dict(env_kwargs, randomize=RANDOMIZE) if args.randomize else env_kwargs
     if args.algo == "PPO":
         hp = {"n_steps": 256, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
               "gamma": 0.98, "gae_lambda": 0.95, "ent_coef": 0.0,
@@ -109,6 +109,8 @@ def main(argv=None) -> int:
               "policy_kwargs": {"net_arch": [256, 256]}}
     seeds = {"train": args.seed, "train_resets": [args.seed + i for i in range(args.envs)],
              "eval": [EVAL_SEED0 + i for i in range(args.eval_episodes)]}
+    randomize = RANDOMIZE if args.randomize else None
+    train_kwargs = dict(env_kwargs, randomize=randomize) if randomize else env_kwargs
     runs.write_json(run / "config.json", {
         "script": "examples/train_arm.py", "argv": sys.argv[1:] if argv is None else argv,
         "args": vars(args), "env_id": ENV_ID, "env_kwargs": train_kwargs,
@@ -118,10 +120,8 @@ def main(argv=None) -> int:
                      "torch": torch.__version__, "gymnasium": gym.__version__,
                      "python": platform.python_version()}})
 
-    mode = "sync" if args.randomize else "vector_entry_point"
-    vkw = {} if args.randomize else {"num_threads": args.threads}
-    venv = gym.make_vec(ENV_ID, num_envs=args.envs, vectorization_mode=mode, **vkw,
-                        **train_kwargs)
+    venv, mode = make_training_vec(ENV_ID, args.envs, num_threads=args.threads,
+                                   randomize=randomize, **env_kwargs)
     print(f"{args.algo} on {ENV_ID} ({args.segments} segments, {steps_per_episode} steps per "
           f"episode), {args.envs} envs ({mode}), budget {args.minutes} min / {args.steps} steps, "
           f"seed {args.seed} -> {run}", flush=True)

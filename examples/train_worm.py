@@ -123,17 +123,19 @@ def main(argv=None) -> int:
     from hpam_robot.envs import MAX_EPISODE_STEPS
     from hpam_robot.learning import runs
     from hpam_robot.learning.sb3_train import evaluate_policy_fn, save_policy, train
+    from hpam_robot.learning.sb3_vec import make_training_vec
 
     out = args.out or Path("runs") / time.strftime("worm-%Y%m%d-%H%M%S")
     run = runs.make_run_dir(out, args.overwrite)
     steps_per_episode = MAX_EPISODE_STEPS[ENV_ID]
     env_kwargs = {"n_segments": args.segments}
-    train_kwargs = dict(env_kwargs, randomize=RANDOMIZE) if args.randomize else env_kwargs
     ppo = {"n_steps": args.n_steps, "batch_size": 256, "n_epochs": 10, "learning_rate": 3e-4,
            "gamma": 0.99, "gae_lambda": 0.95, "clip_range": 0.2, "ent_coef": 0.0,
            "policy_kwargs": {"net_arch": [64, 64]}}
     seeds = {"train": args.seed, "train_resets": [args.seed + i for i in range(args.envs)],
              "eval": [EVAL_SEED0 + i for i in range(args.eval_seeds)], "cem": args.seed}
+    randomize = RANDOMIZE if args.randomize else None
+    train_kwargs = dict(env_kwargs, randomize=randomize) if randomize else env_kwargs
     config = {"script": "examples/train_worm.py", "argv": sys.argv[1:] if argv is None else argv,
               "args": vars(args), "env_id": ENV_ID, "env_kwargs": train_kwargs,
               "max_episode_steps": steps_per_episode, "algo": "PPO", "ppo": ppo, "seeds": seeds,
@@ -143,10 +145,8 @@ def main(argv=None) -> int:
                            "python": platform.python_version()}}
     runs.write_json(run / "config.json", config)
 
-    mode = "sync" if args.randomize else "vector_entry_point"
-    vkw = {} if args.randomize else {"num_threads": args.threads}
-    venv = gym.make_vec(ENV_ID, num_envs=args.envs, vectorization_mode=mode, **vkw,
-                        **train_kwargs)
+    venv, mode = make_training_vec(ENV_ID, args.envs, num_threads=args.threads,
+                                   randomize=randomize, **env_kwargs)
     print(f"PPO on {ENV_ID} ({args.segments} segments, {steps_per_episode} steps per episode), "
           f"{args.envs} envs ({mode}), budget {args.minutes} min / {args.steps} steps, "
           f"seed {args.seed} -> {run}", flush=True)

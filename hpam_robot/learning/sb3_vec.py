@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from gymnasium.vector import AutoresetMode
 
-__all__ = ["GymToSB3VecEnv", "split_infos", "to_sb3"]
+__all__ = ["GymToSB3VecEnv", "make_training_vec", "split_infos", "to_sb3"]
 
 
 def split_infos(info: dict, n: int) -> list[dict]:
@@ -228,3 +228,20 @@ def to_sb3(venv) -> GymToSB3VecEnv:
 
     cls = type("SB3GymVecEnv", (GymToSB3VecEnv, VecEnv), {})
     return cls(venv)
+
+
+def make_training_vec(env_id: str, num_envs: int, *, num_threads: int = 1,
+                      randomize: dict | None = None, **env_kwargs):
+    """The vector env a training runs on, and its Gymnasium vectorization mode.
+
+    The native ``mujoco.batch`` vector env (``num_threads`` threads) unless ``randomize`` is
+    given: its worlds share one model, so it refuses per-episode physics, and randomised training
+    runs on a ``SyncVectorEnv``. Returns ``(venv, mode)``."""
+    import gymnasium as gym
+
+    if randomize:
+        mode, kw = "sync", {"randomize": randomize}
+    else:
+        mode, kw = "vector_entry_point", {"num_threads": num_threads}
+    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode=mode, **kw,
+                        **env_kwargs), mode

@@ -105,3 +105,21 @@ def test_options_differing_between_sub_envs_are_refused():
     with pytest.raises(ValueError, match="options"):
         adapter.set_options([{"a": 1}, {"a": 2}])
     adapter.close()
+
+
+def test_training_runs_native_unless_randomised():
+    """The native batch env refuses per-episode physics: randomised training runs on sync."""
+    import hpam_robot  # noqa: F401 (registers the envs)
+    from hpam_robot.envs.vector import MuscleVectorEnv
+    from hpam_robot.learning.sb3_vec import make_training_vec
+
+    venv, mode = make_training_vec("hpam/Arm-v1", 2, num_threads=1, n_segments=1)
+    assert mode == "vector_entry_point" and isinstance(venv.unwrapped, MuscleVectorEnv)
+    venv.close()
+    venv, mode = make_training_vec("hpam/Arm-v1", 2, randomize={"valve_tau_s": (0.02, 0.08)},
+                                   n_segments=1)
+    assert mode == "sync" and not isinstance(venv.unwrapped, MuscleVectorEnv)
+    venv.reset(seed=0)
+    taus = {float(e.unwrapped.physics["valve_tau_s"]) for e in venv.envs}
+    assert len(taus) == 2 and all(0.02 <= t <= 0.08 for t in taus)
+    venv.close()
