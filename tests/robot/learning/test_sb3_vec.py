@@ -109,7 +109,6 @@ def test_options_differing_between_sub_envs_are_refused():
 
 def test_training_runs_native_unless_randomised():
     """The native batch env refuses per-episode physics: randomised training runs on sync."""
-    import hpam_robot  # noqa: F401 (registers the envs)
     from hpam_robot.envs.vector import MuscleVectorEnv
     from hpam_robot.learning.sb3_vec import make_training_vec
 
