@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test bench bench-rl clean
+.PHONY: venv demo test lint bench bench-rl clean
 
 $(STAMP): pyproject.toml setup.py hpam_robot/actuation/hpam_muscle.c
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -22,6 +22,10 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# ruff at the version pinned in the dev extra, with the rules listed in pyproject.toml
+lint: $(STAMP)
+	$(BIN)/ruff check .
 
 bench: $(STAMP)
 	$(BIN)/python -m pytest -q -m slow

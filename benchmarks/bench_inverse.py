@@ -26,9 +26,9 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hpam_core import preset  # noqa: E402
-from hpam_core.executors import open_executor  # noqa: E402
-from hpam_core.inverse import (  # noqa: E402
+from hpam_core import preset
+from hpam_core.executors import open_executor
+from hpam_core.inverse import (
     DesignProblem,
     ForceTarget,
     Limits,
@@ -38,9 +38,9 @@ from hpam_core.inverse import (  # noqa: E402
     nelder_mead,
     refine,
 )
-from hpam_core.inverse.report import summary  # noqa: E402
-from hpam_core.inverse.search import solves_to_reach  # noqa: E402
-from hpam_core.text import format_table  # noqa: E402
+from hpam_core.inverse.report import summary
+from hpam_core.inverse.search import solves_to_reach
+from hpam_core.text import format_table
 
 TOL = 1e-3
 SPECS = {

@@ -25,10 +25,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hpam_core import preset  # noqa: E402
-from hpam_core.executors import open_executor  # noqa: E402
-from hpam_core.maps import MapSpec, build_map, sample  # noqa: E402
-from hpam_core.text import format_table  # noqa: E402
+from hpam_core import preset
+from hpam_core.executors import open_executor
+from hpam_core.maps import MapSpec, build_map, sample
+from hpam_core.text import format_table
 
 RANGES = {"h_over_r": (1.0, 5.0), "alpha_deg": (0.0, 150.0), "t_mm": (0.0, 1.5),
           "n_fibers": (20, 100), "fiber_diameter_mm": (0.05, 0.1), "r_mm": (10.0, 30.0)}

@@ -271,7 +271,7 @@ def _tangents(result, design: MuscleDesign | None, hold: str, linalg: str) -> Ta
             raise ValueError("sensitivities: the result carries no design; pass design=")
         design = own
     if not isinstance(design, MuscleDesign):
-        raise ValueError(  # noqa: TRY004 (house rule: bad input is a ValueError)
+        raise ValueError(
             f"design must be a MuscleDesign, got {type(design).__name__}"
         )
     if own is not None and design != own:

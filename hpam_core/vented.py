@@ -91,7 +91,7 @@ def vented_stiffness(design: MuscleDesign) -> VentedStiffness:
     """The vented muscle's elastic constants (:class:`VentedStiffness`) from its design:
     fibers (count, diameter, modulus, relaxed length) and rubber (Ogden mu0, thickness t)."""
     if not isinstance(design, MuscleDesign):
-        raise ValueError(f"design must be a MuscleDesign, got {type(design).__name__}")  # noqa: TRY004
+        raise ValueError(f"design must be a MuscleDesign, got {type(design).__name__}")
     n, d, e_f = design.n_fibers, design.fiber_diameter_mm, design.fiber_modulus_mpa
     h, lf, r = design.h_max_mm, design.fiber_length_mm, design.r_mm
     area = math.pi * d**2 / 4.0

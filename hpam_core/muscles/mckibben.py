@@ -114,7 +114,7 @@ class McKibbenDesign:
                 5 <= self.n_nodes <= 2000):
             raise ValueError(f"n_nodes must be an integer in [5, 2000], got {self.n_nodes!r}")
         if not isinstance(self.ogden, OgdenMaterial):
-            raise ValueError("ogden must be an OgdenMaterial")  # noqa: TRY004 (project rule)
+            raise ValueError("ogden must be an OgdenMaterial")
 
     @property
     def fiber_length_mm(self) -> float:

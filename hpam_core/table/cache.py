@@ -67,7 +67,7 @@ def table_options(options: dict | None) -> dict:
     fc = o.get("fiber_compliance", False)
     if not isinstance(fc, bool):
         msg = f"options fiber_compliance must be True or False, got {fc!r}"
-        raise ValueError(msg)  # noqa: TRY004 (bad input is a ValueError here)
+        raise ValueError(msg)
     if fc:
         out["fiber_compliance"] = True
     R = o.get("pipe_radius_mm")

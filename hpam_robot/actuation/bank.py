@@ -118,7 +118,7 @@ class MuscleCurves:
         h_max_mm: float | None = None,
     ) -> None:
         if not callable(getattr(table, "lookup", None)):
-            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+            raise ValueError(
                 f"table must have a lookup(eps, p_kpa) method, got {type(table)}"
             )
         design = getattr(table, "design", None)

@@ -71,7 +71,7 @@ def volume_nodes_m3(table, curves: MuscleCurves) -> NDArray:
     """V (m^3) on the curves' grid (n_p+1, n_e+1), linear below eps_floor (module docstring)."""
     fn = getattr(table, "volume_mm3", None)
     if not callable(fn):
-        raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+        raise ValueError(
             "the gas model needs the muscle's volume: the table must have "
             "volume_mm3(eps, p_kpa) (hpam_core.table.ForceTable has)")
     e, p = curves.eps_nodes, np.maximum(curves.p_nodes_kpa, min(P_SLACK_KPA, curves.p_kpa_max))
@@ -106,7 +106,7 @@ class ChamberModel:
 
     def __init__(self, gas: GasConfig, curves: MuscleCurves, table=None) -> None:
         if not isinstance(gas, GasConfig):
-            raise ValueError(f"gas must be a GasConfig, got {type(gas).__name__}")  # noqa: TRY004
+            raise ValueError(f"gas must be a GasConfig, got {type(gas).__name__}")
         if gas.command == "valve" and gas.supply_kpa > curves.p_kpa_max:
             raise ValueError(f"supply_kpa = {gas.supply_kpa:g} kPa must be <= the table's "
                              f"p_kpa_max = {curves.p_kpa_max:g} kPa (the force is not known "

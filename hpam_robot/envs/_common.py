@@ -17,7 +17,7 @@ import numpy as np
 
 from hpam_core import MuscleDesign, preset
 
-from .._validate import check_int, check_number  # noqa: F401 (re-exported)
+from .._validate import check_int, check_number  # also used as _common.check_int / check_number
 from ..actuation.bank import ForceLookup
 
 _LOCK = threading.Lock()

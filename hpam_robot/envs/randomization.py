@@ -61,7 +61,7 @@ def check_ranges(ranges: Mapping[str, Any] | None, allowed: Mapping[str, tuple[f
     if ranges is None:
         return {}
     if not isinstance(ranges, Mapping):
-        raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+        raise ValueError(
             f"{what} must be a dict of name -> (lo, hi) or None, got {ranges!r}")
     out = {}
     for name, rng in ranges.items():
@@ -84,7 +84,7 @@ def check_values(values: Mapping[str, Any] | None, allowed: Mapping[str, tuple[f
     if values is None:
         return {}
     if not isinstance(values, Mapping):
-        raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+        raise ValueError(
             f"{what} must be a dict of name -> value, got {values!r}")
     out = {}
     for name, v in values.items():

@@ -255,7 +255,7 @@ class WormEnv(MuscleEnv):
         self.max_lid_speed_m_s = _common.check_number("max_lid_speed_m_s", max_lid_speed_m_s,
                                                       0.0, 1e3, lo_open=True)
         if not isinstance(exclude_current_positions_from_observation, bool):
-            raise ValueError(  # noqa: TRY004 (project rule: bad input -> ValueError)
+            raise ValueError(
                 "exclude_current_positions_from_observation must be a bool, got "
                 f"{exclude_current_positions_from_observation!r}")
         self.exclude_positions = exclude_current_positions_from_observation
