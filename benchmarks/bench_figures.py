@@ -16,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hpam_core.figures import FIGURES, make_figures  # noqa: E402
+from hpam_core.figures import FIGURES, make_figures
 
 
 def main() -> int:
@@ -27,7 +27,7 @@ def main() -> int:
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=os.cpu_count()) as ex:
         paths = make_figures(list(FIGURES), args.out, executor=ex, n=args.n)
-    for name, p in paths.items():
+    for p in paths.values():
         print(f"wrote {p}")
     print(f"all figures in {time.perf_counter() - t0:.1f} s")
     return 0

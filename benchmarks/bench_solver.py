@@ -61,11 +61,11 @@ def accuracy():
     for x in (1.0, 2.0, 4.0):
         exact = reference.eps_max(x)
         d = paper_design(x, 0.0, fiber_bending=False)
-        t241, r241 = timed(lambda: solve(d.with_(n_joints=241), 1.0), 1)
+        t241, r241 = timed(lambda d=d: solve(d.with_(n_joints=241), 1.0), 1)
         for pair in ((21, 41), (31, 61)):
-            t, r = timed(lambda pair=pair: richardson(d, 1.0, n_joints=pair), 3)
+            t, r = timed(lambda d=d, pair=pair: richardson(d, 1.0, n_joints=pair), 3)
             print(
-                f"{x:>4g} {str(pair):>9} {r.eps - exact:>11.2e} {1e3 * t:>8.1f}   "
+                f"{x:>4g} {pair!s:>9} {r.eps - exact:>11.2e} {1e3 * t:>8.1f}   "
                 f"{'':>8} {r241.eps - exact:>10.2e} {1e3 * t241:>8.1f}"
             )
     print("force at eps = 0.05, p = 1 kPa, r = 10 mm: relative error")

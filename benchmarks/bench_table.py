@@ -21,9 +21,9 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hpam_core import preset, solve  # noqa: E402
-from hpam_core.text import format_table  # noqa: E402
-from hpam_core.table import DEFAULT_N_EPS, DEFAULT_N_P, ForceTable  # noqa: E402
+from hpam_core import preset, solve
+from hpam_core.table import DEFAULT_N_EPS, DEFAULT_N_P, ForceTable
+from hpam_core.text import format_table
 
 
 def _reference(args):
@@ -32,7 +32,7 @@ def _reference(args):
     rm = solve(d, p)
     em = rm.eps
     r = solve(d, p, eps=fr * em) if fr < 1.0 else rm
-    rh = solve(d, p, eps=0.5 * em)
+    rh = solve(d, p, eps=fr_half * em)
     ok = rm.success and r.success and rh.success
     return p, fr, em, r.force_n, r.r_max_mm, r.volume_mm3, rh.force_n, ok
 

@@ -192,7 +192,7 @@ class DesignMap:
             raise FileNotFoundError(path)
         try:
             table = pq.read_table(path)
-        except Exception as exc:  # arrow errors: not a parquet file
+        except Exception as exc:  # noqa: BLE001 (whatever arrow raises, the file is not a map)
             raise ValueError(f"{path}: not a readable design map ({exc})") from None
         raw = (table.schema.metadata or {}).get(b"hpam")
         if raw is None:

@@ -200,7 +200,7 @@ class ForceTable:
         p = 0) are in the module docstring. Raises ValueError for NaN/inf eps, p_kpa outside
         [0, p_kpa_max] or shapes that do not broadcast.
         """
-        shape, p, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
+        shape, p, k, s, T, _em, ems, u2, un = self._locate(eps, p_kpa)
         S = s[:, None, None] ** _SP
         S *= _SK
         # (B, 2, 4, 4) @ (B, 1, 4, 1) contracts t; then @ (B, 4, 2) gives value and d/ds in s
@@ -237,7 +237,7 @@ class ForceTable:
 
     def volume_mm3(self, eps, p_kpa) -> np.ndarray:
         """Inner volume V in mm^3 at (eps, p_kpa), broadcast shape; same clamping as lookup."""
-        shape, e, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
+        shape, _e, k, s, T, _em, _ems, _u2, _un = self._locate(eps, p_kpa)
         S = s[:, None] ** _POW
         return np.einsum("kab,ka,kb->k", self._v_c[k], S, T).reshape(shape)
 
@@ -247,7 +247,7 @@ class ForceTable:
         if self.wall_force_nodes is None:
             raise ValueError("this table was built without a pipe (no wall force): build it "
                              "with options={'pipe_radius_mm': R}")
-        shape, e, k, s, T, em, ems, u2, un = self._locate(eps, p_kpa)
+        shape, _e, k, s, T, _em, _ems, _u2, _un = self._locate(eps, p_kpa)
         S = s[:, None] ** _POW
         # monotone cubics (the contact starts with a kink in eps), and never a pull
         w = np.einsum("kab,ka,kb->k", self._w_c[k], S, T).reshape(shape)
@@ -266,7 +266,8 @@ class ForceTable:
     def eps_max(self, p_kpa) -> np.ndarray:
         """Maximum contraction eps_max(p) (dimensionless) for p_kpa in [0, p_kpa_max], same shape."""
         p = _as_float_array("p_kpa", p_kpa)
-        shape, e, k, s, T, emn, ems, u2, un = self._locate(np.zeros(p.shape) if p.size else 0.0, p)
+        shape, _e, _k, _s, _T, emn, _ems, _u2, _un = self._locate(
+            np.zeros(p.shape) if p.size else 0.0, p)
         return emn.reshape(shape) * self._nu2
 
     def eps_floor(self, p_kpa) -> np.ndarray:
@@ -344,17 +345,17 @@ class ForceTable:
         pm = self.p_kpa_max
         lines = [
             f"design {d.design_hash()}: {design_summary(d)}",
-            f"grid: {self.n_p} pressures in (0, {pm:g}] kPa (uniform in log(1 + p/"
-            f"{self.p_scale_kpa:g} kPa), first {self.p_nodes_kpa[1]:.3g} kPa) x {self.n_eps} "
-            f"contractions (u = sqrt(eps/eps_max) = i/{self.n_eps})",
-            f"eps_max: {self.eps_max(self.p_nodes_kpa[1]):.4f} at {self.p_nodes_kpa[1]:.3g} kPa,"
-            f" {self.eps_max(pm):.4f} at {pm:g} kPa",
-            f"F at 0.5 eps_max, {pm:g} kPa: {self.force_n(0.5 * self.eps_max(pm), pm):.4g} N; "
-            f"r_max at eps_max: {self.r_max_nodes[-1, -1]:.4g} mm",
+            (f"grid: {self.n_p} pressures in (0, {pm:g}] kPa (uniform in log(1 + p/"
+             f"{self.p_scale_kpa:g} kPa), first {self.p_nodes_kpa[1]:.3g} kPa) x {self.n_eps} "
+             f"contractions (u = sqrt(eps/eps_max) = i/{self.n_eps})"),
+            (f"eps_max: {self.eps_max(self.p_nodes_kpa[1]):.4f} at {self.p_nodes_kpa[1]:.3g} kPa,"
+             f" {self.eps_max(pm):.4f} at {pm:g} kPa"),
+            (f"F at 0.5 eps_max, {pm:g} kPa: {self.force_n(0.5 * self.eps_max(pm), pm):.4g} N; "
+             f"r_max at eps_max: {self.r_max_nodes[-1, -1]:.4g} mm"),
             f"joints stored: {'yes' if self.joints is not None else 'no'}",
-            f"format {m.get('format_version')}, hpam {m.get('package_version')}, built "
-            f"{m.get('created', '?')} in {_seconds(m.get('build_seconds'))} s, "
-            f"content hash {m.get('content_hash', self.content_hash)}",
+            (f"format {m.get('format_version')}, hpam {m.get('package_version')}, built "
+             f"{m.get('created', '?')} in {_seconds(m.get('build_seconds'))} s, "
+             f"content hash {m.get('content_hash', self.content_hash)}"),
         ]
         return "\n".join(lines)
 

@@ -69,7 +69,7 @@ def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable)
             arrays = {k: z[k] for k in z.files}
     except FileNotFoundError:
         raise
-    except Exception as exc:  # zip or npy errors: not a table
+    except Exception as exc:  # noqa: BLE001 (zip, zlib or npy errors alike: not a table)
         raise ValueError(f"{path}: not a readable force table ({exc})") from None
     if "meta_json" not in arrays:
         raise ValueError(f"{path}: not a force table (no metadata)")

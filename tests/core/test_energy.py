@@ -28,7 +28,7 @@ DESIGNS = [
 def test_gradient_and_hessian_match_finite_differences(d):
     P = _perturbed(d)
     p = 0.05
-    f, g, H = objective(P, d, p, 2)
+    _f, g, H = objective(P, d, p, 2)
     h = 1e-6
     n = P.size
     gfd = np.empty(n)

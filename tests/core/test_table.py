@@ -153,7 +153,7 @@ def test_bad_input_raises(table, eps, p, match):
 
 
 def test_p_kpa_max_itself_is_allowed(table):
-    F, dF, r = table.lookup(0.1, table.p_kpa_max)
+    F, _dF, _r = table.lookup(0.1, table.p_kpa_max)
     F2 = table.force_n(0.1, table.p_kpa_max * (1 - 1e-9))
     assert float(F) == pytest.approx(float(F2), rel=1e-6)
 

@@ -145,7 +145,7 @@ def test_env_actions_are_regulator_setpoints_with_the_gas_model():
     env = gym.make("hpam/Worm-v0", n_segments=2, gas=GasConfig())
     env.reset(seed=0)
     for _ in range(20):  # 0.4 s of full setpoints: the chambers fill to 50 kPa through the valve
-        obs, r, term, trunc, info = env.step(np.ones(2, dtype=np.float32))
+        _obs, _r, _term, _trunc, info = env.step(np.ones(2, dtype=np.float32))
     bank = env.unwrapped.robot.bank
     np.testing.assert_allclose(info["command_kpa"], 50.0)
     assert np.all(bank.pressure_kpa > 45.0) and np.all(bank.pressure_kpa < 50.5)
