@@ -12,6 +12,14 @@ from .._blas import single_thread_blas
 from ..design import MuscleDesign
 from ..energy import energy_terms, volume
 from .banded import SymBand, tangent_max_eig_banded
+from .extended import (
+    Extensions,
+    extension_fields,
+    fiber_area_mm2,
+    fiber_tensions,
+    link_compliance,
+    solve_extended,
+)
 from .kkt import KKTPoint, kkt_point, tangent_max_eig
 from .newton import newton
 from .options import (
@@ -158,8 +166,6 @@ def build_result(prob: ChainProblem, pt: KKTPoint, status: Status, nit: int, met
 def _fiber_stress(design: MuscleDesign, P: np.ndarray, lam: np.ndarray, N: int):
     """The largest fiber stress (MPa) from the link multipliers (:mod:`.extended`), or None
     without fibers of positive diameter."""
-    from .extended import fiber_area_mm2, fiber_tensions
-
     if design.n_fibers <= 0 or design.fiber_diameter_mm <= 0 or not np.all(np.isfinite(lam)):
         return None
     return float(np.max(fiber_tensions(design, P, lam[: N - 1])) / fiber_area_mm2(design))
@@ -273,8 +279,6 @@ def _solve_extended(design: MuscleDesign, p: float, h: float | None, method: str
                     x0: np.ndarray | None, opts: SolverOptions) -> SolveResult:
     """Options fiber_compliance / pipe_radius_mm (:mod:`.extended`): from the inextensible,
     unconfined solution (or ``x0``), the extended KKT system."""
-    from .extended import Extensions, extension_fields, link_compliance, solve_extended
-
     R = opts.pipe_radius_mm
     if R is not None and R <= design.r_mm:
         raise ValueError(f"options pipe_radius_mm must be > r_mm = {design.r_mm} mm (the lids "

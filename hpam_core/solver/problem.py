@@ -19,6 +19,7 @@ import numpy as np
 from ..design import MuscleDesign
 from ..energy import objective
 from .options import AZIMUTH_TOL, VERTICAL_LINK
+from .pattern import KKTPattern, kkt_pattern
 
 
 class ChainProblem:
@@ -116,10 +117,8 @@ class ChainProblem:
             J[rows, links + 1, :2] = dirs
         return c, J.reshape(self.m, 3 * N)
 
-    def pattern(self):
-        """The banded KKT index arrays (:class:`.banded.KKTPattern`) of the current active set."""
-        from .banded import kkt_pattern
-
+    def pattern(self) -> KKTPattern:
+        """The banded KKT index arrays (:class:`.pattern.KKTPattern`) of the current active set."""
         key = tuple(self.active)
         if key != self._pattern_key:
             self._pattern = kkt_pattern(self.N, self.d.alpha_deg == 0.0, self.free_h, key)
