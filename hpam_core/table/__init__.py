@@ -2,9 +2,10 @@
 
 The robot layer never runs the solver in its loop; it reads a :class:`ForceTable`.
 
-Modules: :mod:`.interpolation` (grid and cell coefficients), :mod:`.container` (the
-:class:`ForceTable` record and its lookups), :mod:`.build` (solving the grid), :mod:`.storage`
-(the file format) and :mod:`.cache` (shipped and cached tables, :func:`get_table`).
+Modules, from the bottom up: :mod:`.interpolation` (grid and cell coefficients), :mod:`.storage`
+(the file format) and :mod:`.build` (solving the grid), both on plain arrays; :mod:`.container`
+(the :class:`ForceTable` record, its lookups, and its build / save / load over those two) and
+:mod:`.cache` (shipped and cached tables, :func:`get_table`).
 
 Grid and interpolation
 ----------------------
@@ -42,7 +43,6 @@ V in mm^3.
 """
 
 
-from .build import build_table
 from .cache import (
     TABLE_OPTIONS,
     cache_dir,
@@ -51,7 +51,7 @@ from .cache import (
     table_filename,
     table_options,
 )
-from .container import ForceTable
+from .container import ForceTable, build_table, load_table
 from .interpolation import (
     DEFAULT_N_EPS,
     DEFAULT_N_P,
@@ -61,7 +61,7 @@ from .interpolation import (
     contraction_fractions,
     pressure_nodes,
 )
-from .storage import FORMAT_VERSION, load_table, save_table
+from .storage import FORMAT_VERSION, save_table
 
 __all__ = [
     "DEFAULT_N_EPS",

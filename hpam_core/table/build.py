@@ -1,5 +1,6 @@
 """Building a force table: the solver run over the table grid (pressures in parallel groups), the
-p = 0 row, and the build metadata."""
+p = 0 row, and the build metadata, as the fields of a table (plain arrays and a dict).
+:meth:`.container.ForceTable.build` makes the table of them; this module never imports it."""
 
 from __future__ import annotations
 
@@ -15,7 +16,6 @@ from ..energy import volume
 from ..pool import default_workers, process_pool, terminate
 from ..solver import DEFAULT_OPTIONS, ConvergenceError
 from ..sweep import sweep_pressures
-from .container import ForceTable
 from .interpolation import (
     DEFAULT_N_EPS,
     DEFAULT_N_P,
@@ -25,10 +25,10 @@ from .interpolation import (
     contraction_fractions,
     pressure_nodes,
 )
-from .storage import FORMAT_VERSION, content_hash
+from .storage import FORMAT_VERSION
 
 
-def build_table(
+def solve_grid(
     design: MuscleDesign,
     *,
     p_kpa_max: float = DEFAULT_P_KPA_MAX,
@@ -40,8 +40,9 @@ def build_table(
     keep_joints: bool = False,
     chunks: int | None = None,
     options: dict | None = None,
-) -> ForceTable:
-    """Solve ``design`` on the table grid and build the table.
+) -> dict:
+    """Solve ``design`` on the table grid: the fields of its :class:`.container.ForceTable`
+    (keyword arguments: design, resolution, node arrays, ``meta`` without its content hash).
 
     ``n_p`` pressures (kPa, uniform in log(1 + p / p_scale_kpa) up to ``p_kpa_max``) times
     ``n_eps`` contractions (fractions (i / n_eps)^2 of eps_max(p)). Pressures are split into
@@ -136,11 +137,10 @@ def build_table(
         "chunks": chunks,
         "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    table = ForceTable(design=design, p_kpa_max=p_kpa_max, p_scale_kpa=p_scale_kpa,
-                p_nodes_kpa=p_nodes, u_nodes=np.sqrt(fr), eps_max_nodes=em, g_nodes=G,
-                r_max_nodes=R, volume_nodes=V, joints=J, meta=meta, wall_force_nodes=Wf)
-    meta["content_hash"] = content_hash(meta, table._arrays())
-    return table
+    return {"design": design, "p_kpa_max": p_kpa_max, "p_scale_kpa": p_scale_kpa,
+            "p_nodes_kpa": p_nodes, "u_nodes": np.sqrt(fr), "eps_max_nodes": em, "g_nodes": G,
+            "r_max_nodes": R, "volume_nodes": V, "joints": J, "meta": meta,
+            "wall_force_nodes": Wf}
 
 
 def _sweep_group(design, p_kpa, fractions, keep_joints, options):

@@ -1,6 +1,9 @@
-"""The force table container: a frozen record of the tabulated nodes, its precomputed cells, and
-the batched lookups (force, stiffness, bulge, volume, eps_max). Building is in :mod:`.build`,
-files and the cache in :mod:`.storage`; the conventions are in :mod:`hpam_core.table`."""
+"""The force table container: a frozen record of the tabulated nodes, its precomputed cells, the
+batched lookups (force, stiffness, bulge, volume, eps_max), and the record's conveniences
+build / save / load (also as the functions :func:`build_table`, :func:`load_table`). Those sit on
+:mod:`.build` (solving the grid) and :mod:`.storage` (the file format), which work on plain
+arrays and never import this module; the cache is :mod:`.cache`, the conventions are in
+:mod:`hpam_core.table`."""
 
 from __future__ import annotations
 
@@ -13,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..design import MuscleDesign
+from .build import solve_grid
 from .interpolation import (
     _POW,
     _SK,
@@ -24,6 +28,7 @@ from .interpolation import (
     bicubic_coefficients,
     cubic_coefficients,
 )
+from .storage import content_hash, design_summary, read_table, save_table
 
 
 def _as_float_array(name: str, x) -> np.ndarray:
@@ -290,12 +295,13 @@ class ForceTable:
         chunks: int | None = None,
         options: dict | None = None,
     ) -> ForceTable:
-        """Solve ``design`` on the table grid and build the table (:func:`.build.build_table`)."""
-        from .build import build_table
-
-        return build_table(design, p_kpa_max=p_kpa_max, n_p=n_p, n_eps=n_eps,
-                           p_scale_kpa=p_scale_kpa, executor=executor, progress=progress,
-                           keep_joints=keep_joints, chunks=chunks, options=options)
+        """Solve ``design`` on the table grid and build the table (the solves:
+        :func:`.build.solve_grid`, which documents the arguments)."""
+        table = cls(**solve_grid(design, p_kpa_max=p_kpa_max, n_p=n_p, n_eps=n_eps,
+                                 p_scale_kpa=p_scale_kpa, executor=executor, progress=progress,
+                                 keep_joints=keep_joints, chunks=chunks, options=options))
+        table.meta["content_hash"] = content_hash(table.meta, table._arrays())
+        return table
 
     # ---- persistence (:mod:`.storage`) ---------------------------------------------------------
     def _arrays(self) -> dict[str, np.ndarray]:
@@ -315,15 +321,11 @@ class ForceTable:
 
     @property
     def content_hash(self) -> str:
-        from .storage import content_hash
-
         return content_hash(self.meta, self._arrays())
 
     def save(self, path) -> Path:
         """Write the table to ``path`` (.npz; no pickled objects) atomically
         (:func:`.storage.save_table`). Returns the path."""
-        from .storage import save_table
-
         return save_table(self, path)
 
     @classmethod
@@ -334,8 +336,6 @@ class ForceTable:
         content hash does not match (corrupt or edited), or ``design`` is given and differs from
         the design the table was built for.
         """
-        from .storage import load_table
-
         return load_table(path, design, cls)
 
     def info(self) -> str:
@@ -364,7 +364,23 @@ def _seconds(v) -> str:
     return f"{v:.2f}" if isinstance(v, (int, float)) and not isinstance(v, bool) else "?"
 
 
-def design_summary(d: MuscleDesign) -> str:
-    return (f"r={d.r_mm:g} mm, h_max={d.h_max_mm:g} mm, alpha={d.alpha_deg:g} deg, "
-            f"t={d.t_mm:g} mm, N={d.n_joints}, bending={'on' if d.has_bending else 'off'}")
+def build_table(design: MuscleDesign, **kwargs) -> ForceTable:
+    """The table of ``design``: :meth:`ForceTable.build` (``kwargs``: resolution, executor,
+    progress, keep_joints, chunks, options; see :func:`.build.solve_grid`)."""
+    return ForceTable.build(design, **kwargs)
+
+
+def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable) -> ForceTable:
+    """Read a table written by :func:`.storage.save_table` (as ``cls``). Never unpickles.
+
+    Raises ValueError if the file is not a table (:func:`.storage.read_table` says how), or its
+    arrays do not make a table; ``design`` given and different from the table's is a ValueError.
+    """
+    path = Path(path)
+    tdesign, p_kpa_max, p_scale_kpa, meta, arrays = read_table(path, design)
+    try:
+        return cls(design=tdesign, p_kpa_max=p_kpa_max, p_scale_kpa=p_scale_kpa, meta=meta,
+                   **arrays)
+    except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
+        raise ValueError(f"{path}: table arrays do not match a force table ({exc})") from None
 

@@ -1,6 +1,10 @@
 """Force tables on disk: the file format (.npz, no pickles, a content hash over metadata and
 arrays, a format version) and atomic saves. Where tables live (shipped, cache) is
-:mod:`.cache`."""
+:mod:`.cache`.
+
+It works on a table's metadata and arrays: :func:`read_table` returns them checked, and
+:meth:`.container.ForceTable.load` (:func:`.container.load_table`) makes the table of them; this
+module never imports the container."""
 
 from __future__ import annotations
 
@@ -12,7 +16,6 @@ import numpy as np
 
 from ..atomic import atomic_write
 from ..design import MuscleDesign
-from .container import ForceTable, design_summary
 
 FORMAT_VERSION = 1
 
@@ -31,9 +34,16 @@ def content_hash(meta: dict, arrays: dict[str, np.ndarray]) -> str:
     return h.hexdigest()[:32]
 
 
-def save_table(table: ForceTable, path) -> Path:
-    """Write ``table`` to ``path`` (.npz; no pickled objects) atomically: a temporary file in
-    the same directory, then ``os.replace``. Returns the path."""
+def design_summary(d: MuscleDesign) -> str:
+    """One line: the design's geometry, N and whether the fiber bends."""
+    return (f"r={d.r_mm:g} mm, h_max={d.h_max_mm:g} mm, alpha={d.alpha_deg:g} deg, "
+            f"t={d.t_mm:g} mm, N={d.n_joints}, bending={'on' if d.has_bending else 'off'}")
+
+
+def save_table(table, path) -> Path:
+    """Write ``table`` (a :class:`.container.ForceTable`: its ``meta`` and ``_arrays()``) to
+    ``path`` (.npz; no pickled objects) atomically: a temporary file in the same directory, then
+    ``os.replace``. Returns the path."""
     path = Path(path)
     meta = dict(table.meta)
     meta["content_hash"] = content_hash(table.meta, table._arrays())
@@ -44,8 +54,10 @@ def save_table(table: ForceTable, path) -> Path:
     return path
 
 
-def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable) -> ForceTable:
-    """Read a table written by :func:`save_table` (as ``cls``). Never unpickles (``allow_pickle=False``).
+def read_table(path, design: MuscleDesign | None = None):
+    """The content of a table file written by :func:`save_table`, checked: ``(design,
+    p_kpa_max, p_scale_kpa, meta, arrays)``, the design rebuilt from the metadata and the arrays
+    by name. Never unpickles (``allow_pickle=False``).
 
     Raises ValueError if the file is not a table, was written by another format version, its
     content hash does not match (corrupt or edited), or ``design`` is given and differs from
@@ -105,13 +117,5 @@ def load_table(path, design: MuscleDesign | None = None, cls: type = ForceTable)
         p_kpa_max, p_scale_kpa = float(res["p_kpa_max"]), float(res["p_scale_kpa"])
     except (KeyError, TypeError, ValueError) as exc:
         raise ValueError(f"{path}: table metadata has no valid resolution ({exc!r})") from None
-    try:
-        return cls(design=tdesign, p_kpa_max=p_kpa_max, p_scale_kpa=p_scale_kpa, meta=meta,
-                   **arrays)
-    except (TypeError, ValueError, IndexError, KeyError, AttributeError) as exc:
-        raise ValueError(f"{path}: table arrays do not match a force table ({exc})") from None
+    return tdesign, p_kpa_max, p_scale_kpa, meta, arrays
 
-
-# ---------------------------------------------------------------------------------------------
-# Cache and shipped tables
-# ---------------------------------------------------------------------------------------------
