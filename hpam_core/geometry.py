@@ -55,6 +55,63 @@ def surface_mesh(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np
     return surface_vertices(joints, n_around), _mesh_topology(joints.shape[0], n_around)
 
 
+@functools.lru_cache(maxsize=32)
+def sector_topology(n_rings: int) -> np.ndarray:
+    """Triangle indices (2 (n_rings - 1), 3) of one sector of a tube: the band between two
+    meridians, vertices ring-major (ring i: 2 i at the first meridian, 2 i + 1 at the next),
+    wound as :func:`surface_mesh` winds its triangles."""
+    i = np.arange(n_rings - 1)[:, None]
+    a, b = 2 * i, 2 * i + 1
+    c, d = a + 2, b + 2
+    out = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)], axis=1)
+    out = out.reshape(-1, 3).astype(np.uint32)
+    out.setflags(write=False)
+    return out
+
+
+def surface_sector(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np.ndarray]:
+    """One sector of the revolved meridian, to be drawn ``n_around`` times turned about z by
+    :func:`sector_turns` (the surface is axisymmetric, so this is all of it at 2/n_around of
+    the data): vertices and outward unit normals, each (..., 2 N, 3), ring-major at the angles 0
+    and 2 pi / n_around, in the joints' float type.
+
+    Normals are the meridian's (central differences of (r, z) along the joints, one-sided at
+    the ends) turned out of the axis: n = (dz cos t, dz sin t, -dr) / |(dr, dz)|, equal on the
+    shared edge of two sectors, so the drawn surface has no seams."""
+    joints = np.asarray(joints)
+    if joints.dtype not in (np.float32, np.float64):
+        joints = joints.astype(float)
+    if joints.ndim < 2 or joints.shape[-1] != 3 or joints.shape[-2] < 2:
+        raise ValueError(f"joints must have shape (..., N >= 2, 3), got {joints.shape}")
+    if n_around < 3:
+        raise ValueError(f"n_around must be >= 3, got {n_around}")
+    r = np.hypot(joints[..., 0], joints[..., 1])
+    z = joints[..., 2]
+    dr, dz = np.gradient(r, axis=-1), np.gradient(z, axis=-1)
+    norm = np.hypot(dr, dz)
+    t = np.array([0.0, 2.0 * np.pi / n_around])
+    c, s = np.cos(t).astype(joints.dtype), np.sin(t).astype(joints.dtype)
+    shape = joints.shape[:-1] + (2, 3)
+    verts, normals = np.empty(shape, dtype=joints.dtype), np.empty(shape, dtype=joints.dtype)
+    verts[..., 0] = r[..., None] * c
+    verts[..., 1] = r[..., None] * s
+    verts[..., 2] = z[..., None]
+    nr, nz = (dz / norm)[..., None], (-dr / norm)[..., None]
+    normals[..., 0] = nr * c
+    normals[..., 1] = nr * s
+    normals[..., 2] = nz
+    flat = joints.shape[:-2] + (-1, 3)
+    return verts.reshape(flat), normals.reshape(flat)
+
+
+def sector_turns(n_around: int) -> np.ndarray:
+    """Unit quaternions (n_around, 4), xyzw, turning a sector about z by 2 pi k / n_around."""
+    half = np.pi * np.arange(n_around) / n_around
+    q = np.zeros((n_around, 4))
+    q[:, 2], q[:, 3] = np.sin(half), np.cos(half)
+    return q
+
+
 def fiber_strips(joints: np.ndarray, n_fibers: int) -> np.ndarray:
     """All fibers of the braid as polylines (..., n_fibers, N, 3) in mm for joints (..., N, 3):
     n_fibers // 2 copies of the fiber evenly around the axis and as many of its mirror image

@@ -2,13 +2,17 @@
 
 What a recording holds (entity paths; every name comes from the MuJoCo model):
 
-- ``world/bodies/<body>``: each body with drawn geoms, its pose a ``Transform3D`` (static for
-  bodies welded to the world, per frame otherwise), and under it ``world/bodies/<body>/<geom>``
-  each geom in the body frame (static) (:mod:`.scene`);
-- ``world/muscles/<tendon>``: each muscle's frame (origin at its tendon's first site, z along the
-  tendon), and under it ``/surface``, the rubber surface (Mesh3D), and ``/fibers``, the braid
-  (both directions, LineStrips3D), interpolated from a :class:`hpam_core.shapes.ShapeTable` at
-  the muscle's contraction and pressure, stretched to the tendon's length;
+- ``world/bodies/<body>``: each body with drawn geoms, and under it ``world/bodies/<body>/<geom>``
+  each geom in the body frame (static); a moving body is the named frame ``body/<body>``
+  (:mod:`.scene`);
+- ``world/muscles/<tendon>``: each muscle, in the named frame ``tendon/<tendon>`` (origin at its
+  tendon's first site, z along the tendon), and under it ``/surface``, the rubber surface
+  (Mesh3D), and ``/fibers``, the braid (both directions, LineStrips3D), interpolated from a
+  :class:`hpam_core.shapes.ShapeTable` at the muscle's contraction and pressure, stretched to the
+  tendon's length;
+- ``world/frames``: the pose of every moving frame (bodies and muscles) per frame, one
+  ``Transform3D`` row per frame with its ``child_frame`` (the way ROS tf is stored): one entity
+  chunk per write instead of one per body, which is most of what a recording costs;
 - ``muscles/force_n``, ``muscles/pressure_kpa``, ``muscles/command_kpa``, ``muscles/eps``: one
   series per muscle, named after its tendon, one colour per muscle (the command thinner);
 - ``actions`` (one series per action component) and ``reward``, logged at every step given to
@@ -39,6 +43,7 @@ from __future__ import annotations
 import contextlib
 import math
 from pathlib import Path
+from typing import Self
 
 import gymnasium as gym
 import mujoco
@@ -46,12 +51,12 @@ import numpy as np
 
 from hpam_core import MuscleDesign
 from hpam_core.atomic import check_file_target
-from hpam_core.geometry import fiber_strips, surface_mesh, surface_vertices
+from hpam_core.geometry import fiber_strips, sector_topology, sector_turns, surface_sector
 from hpam_core.recording import TIMELINE
 from hpam_core.shapes import shape_table
 
 from .. import units
-from .scene import _entity_part, log_scene, xyzw
+from .scene import FRAMES_ENTITY, WORLD_FRAME, _entity_part, log_scene, xyzw
 
 DEFAULT_FLUSH_EVERY_S = 1.0  # simulated seconds a crash may lose at most
 # Share of flush_every_s a chunk spans; the rest is the delay before its write is confirmed,
@@ -205,6 +210,9 @@ class SimRecorder:
         if fibers and (fibers_drawn < 2 or fibers_drawn % 2 or fibers_drawn > design.n_fibers):
             raise ValueError(f"fibers_drawn must be even, in [2, n_fibers = {design.n_fibers}], "
                              f"got {fibers_drawn}")
+        if not (isinstance(n_around, int) and n_around >= 3):
+            raise ValueError(f"n_around must be an integer >= 3 (vertices around a ring), "
+                             f"got {n_around!r}")
         self.path = check_file_target(path, suffix=".rrd", what="recording path")
         self.model, self.data, self.bank, self.design = model, data, bank, design
         self.fps = float(fps)
@@ -218,11 +226,12 @@ class SimRecorder:
         self.muscle_names = [m.tendon(int(t)).name or f"muscle{k}"
                              for k, t in enumerate(bank.tendon_ids)]
         self._muscle_paths = [f"world/muscles/{_entity_part(n)}" for n in self.muscle_names]
+        self._muscle_frames = [f"tendon/{n}" for n in self.muscle_names]
         pmax = float(p_kpa_max if p_kpa_max is not None else bank.curves.p_kpa_max)
         # fiber shapes over (eps, p): given (e.g. ShapeTable.from_force_table of a table built
         # with keep_joints=True), or built once per design in this process
         self.shapes = shapes if shapes is not None else shape_table(design, pmax)
-        _, self._tris = surface_mesh(design.relaxed_joints(), self.n_around)
+        self._tris = sector_topology(design.relaxed_joints().shape[0])
         self._next_t = -np.inf
         self._flushed_t = -np.inf  # sim time of the last frame sent to Rerun
         self._pending_t: float | None = None  # ... if its write is not yet confirmed
@@ -275,11 +284,19 @@ class SimRecorder:
         self._colors = colors
         for k, path in enumerate(self._muscle_paths):
             albedo = np.append(colors[k], 150).astype(np.uint8)  # translucent rubber
+            frame = rr.CoordinateFrame(self._muscle_frames[k])
+            rec.log(path, frame, static=True)
+            # one sector of the axisymmetric surface per frame, drawn n_around times turned
+            # about the muscle's axis (Rerun instances a mesh over its InstancePoses3D)
             rec.log(f"{path}/surface", rr.Mesh3D.from_fields(triangle_indices=self._tris,
-                                                              albedo_factor=albedo), static=True)
+                                                              albedo_factor=albedo),
+                    rr.InstancePoses3D(quaternions=sector_turns(self.n_around)),
+                    frame, static=True)
             if self.fibers:
                 rec.log(f"{path}/fibers", rr.LineStrips3D.from_fields(
-                    radii=0.0002, colors=[50, 50, 60]), static=True)
+                    radii=0.0002, colors=[50, 50, 60]), frame, static=True)
+        # every moving frame's name, per row of world/frames (frame-major: all frames at t0, ...)
+        self._frame_names = list(self._scene.moving_frames) + self._muscle_frames
         names = self.muscle_names
         for key, suffix, width in (("force_n", "", 2.0), ("pressure_kpa", "", 2.0),
                                    ("command_kpa", " command", 1.0), ("eps", "", 2.0)):
@@ -405,12 +422,14 @@ class SimRecorder:
                               ("eps", "eps")):
                 rec.send_columns(f"muscles/{name}", indexes=times, columns=rr.Scalars.columns(
                     scalars=np.asarray(c[key], dtype=float).ravel()).partition(counts))
-            self._send_muscles(times, nf, n)
-            self._send_bodies(times, nf)
+            origin, quat = self._send_muscles(times, nf, n)
+            self._send_frames(nf, origin, quat)
         if self._steps:
             self._send_steps()
 
-    def _send_muscles(self, times, nf: int, n: int) -> None:
+    def _send_muscles(self, times, nf: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Send the muscles' surfaces and braids; return their frames' origins (frames, n, 3)
+        and rotations (frames, n, 4) xyzw."""
         import rerun as rr
 
         rec, c = self.rec, self._cols
@@ -425,36 +444,37 @@ class SimRecorder:
         Jm[..., 2] = J[..., 2] / J[..., -1:, 2] * L[..., None]
         Jm = Jm.astype(np.float32)
         # entity-major (n, frames, ...) arrays, converted once and split per muscle
-        V = surface_vertices(Jm.transpose(1, 0, 2, 3), self.n_around)  # float32 in, out
-        quat = _mat2quat_xyzw(R.transpose(1, 0, 2, 3)).reshape(-1, 4)
-        tf = split_columns(rr.Transform3D.columns(
-            translation=origin.transpose(1, 0, 2).reshape(-1, 3).astype(np.float32),
-            quaternion=quat), n, nf)
-        mesh = split_columns(rr.Mesh3D.columns(vertex_positions=V.reshape(-1, 3)), n, nf,
+        V, Nrm = surface_sector(Jm.transpose(1, 0, 2, 3), self.n_around)  # float32 in, out
+        mesh = split_columns(rr.Mesh3D.columns(vertex_positions=V.reshape(-1, 3),
+                                               vertex_normals=Nrm.reshape(-1, 3)), n, nf,
                              V.shape[2])
         fib = None
         if self.fibers:
             f = fiber_strips(Jm.transpose(1, 0, 2, 3), self._n_fib)  # (n, frames, F, N, 3)
             fib = split_columns(strips_column(f.reshape(-1, *f.shape[3:])), n, nf, f.shape[2])
         for k, path in enumerate(self._muscle_paths):
-            rec.send_columns(path, indexes=times, columns=tf[k])
             rec.send_columns(f"{path}/surface", indexes=times, columns=mesh[k])
             if fib is not None:
                 rec.send_columns(f"{path}/fibers", indexes=times, columns=fib[k])
+        return origin.astype(np.float32), _mat2quat_xyzw(R)
 
-    def _send_bodies(self, times, nf: int) -> None:
+    def _send_frames(self, nf: int, muscle_origin: np.ndarray, muscle_quat: np.ndarray) -> None:
+        """Every moving frame's pose at every buffered frame, as rows of one entity: the moving
+        bodies' (from MuJoCo) then the muscles' (frames, n, 3 / 4)."""
         import rerun as rr
 
         c = self._cols
-        paths = self._scene.moving_paths
-        if not paths:
-            return
-        bx = np.asarray(c["bx"], dtype=np.float32).transpose(1, 0, 2)  # (B, frames, 3)
-        bq = xyzw(np.asarray(c["bq"]).transpose(1, 0, 2))  # (B, frames, 4)
-        cols = split_columns(rr.Transform3D.columns(translation=bx.reshape(-1, 3),
-                                                    quaternion=bq.reshape(-1, 4)), len(paths), nf)
-        for path, col in zip(paths, cols):
-            self.rec.send_columns(path, indexes=times, columns=col)
+        K, B = len(self._frame_names), len(self._scene.moving_ids)
+        pos = np.concatenate([np.asarray(c["bx"], dtype=np.float32).reshape(nf, B, 3),
+                              muscle_origin], axis=1)  # (frames, K, 3)
+        quat = np.concatenate([xyzw(np.asarray(c["bq"]).reshape(nf, B, 4)), muscle_quat],
+                              axis=1)  # (frames, K, 4)
+        t = np.repeat(np.asarray(c["t"]), K)
+        self.rec.send_columns(FRAMES_ENTITY, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
+                              columns=rr.Transform3D.columns(
+                                  translation=pos.reshape(-1, 3), quaternion=quat.reshape(-1, 4),
+                                  child_frame=self._frame_names * nf,
+                                  parent_frame=[WORLD_FRAME] * (nf * K)))
 
     def _send_steps(self) -> None:
         import rerun as rr
@@ -507,7 +527,7 @@ class SimRecorder:
             with contextlib.suppress(FileNotFoundError):
                 self.path.unlink()
 
-    def __enter__(self) -> SimRecorder:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, typ, exc, tb) -> None:

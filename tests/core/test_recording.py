@@ -2,7 +2,13 @@ import numpy as np
 import pytest
 
 from hpam_core import preset, sweep
-from hpam_core.geometry import fiber_strips, surface_mesh
+from hpam_core.geometry import (
+    fiber_strips,
+    sector_topology,
+    sector_turns,
+    surface_mesh,
+    surface_sector,
+)
 from hpam_core.recording import atomic_recording, record_sweep
 
 
@@ -20,6 +26,49 @@ def test_surface_and_fibers_lie_on_the_revolved_meridian():
     np.testing.assert_allclose(f[30, :, 1], -P[:, 1], atol=1e-12)  # the other braid direction
     with pytest.raises(ValueError, match="even"):
         fiber_strips(P, 7)
+
+
+def _turn(q, v):
+    u, w = q[..., :3], q[..., 3:]
+    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def test_a_sector_turned_by_its_instance_poses_is_the_whole_surface():
+    """What a recording sends per frame (one sector of the axisymmetric surface, with normals)
+    drawn at each of its instance poses gives surface_mesh's vertices and triangles."""
+    d = preset("table1-a60").with_(n_joints=12)
+    P = sweep(d, 50.0, 3, keep_joints=True).joints[2]  # contracted: a waisted meridian
+    n = 16
+    full, full_tris = surface_mesh(P, n)
+    V, N = surface_sector(P, n)
+    assert V.shape == N.shape == (12 * 2, 3)
+    tris, q = sector_topology(12), sector_turns(n)
+    assert tris.shape == (2 * 11, 3) and tris.max() == V.shape[0] - 1
+    drawn = np.stack([_turn(q[k], V) for k in range(n)])  # (instances, 2 N, 3)
+    F = full.reshape(12, n, 3)
+    for k in range(n):
+        np.testing.assert_allclose(drawn[k, 0::2], F[:, k], atol=1e-12)
+        np.testing.assert_allclose(drawn[k, 1::2], F[:, (k + 1) % n], atol=1e-12)
+    # the instances' triangles are surface_mesh's, with the same winding
+    def ring(k, i):  # vertex i of instance k -> its index in surface_mesh
+        return i // 2 * n + (k + i % 2) % n
+
+    got = {tuple(ring(k, i) for i in t) for k in range(n) for t in tris}
+    assert got == {tuple(t) for t in full_tris}
+    # normals: unit, across the meridian's chords, outward, and equal where sectors meet
+    np.testing.assert_allclose(np.linalg.norm(N, axis=1), 1.0, atol=1e-12)
+    chord = V[2::2] - V[:-2:2]  # along the first meridian
+    mid = (N[2::2] + N[:-2:2]) / 2
+    assert np.max(np.abs(np.sum(chord * mid, 1)) / np.linalg.norm(chord, axis=1)) < 0.05
+    assert np.all(np.sum(N[:, :2] * V[:, :2], 1) > 0)
+    np.testing.assert_allclose(_turn(q[0], N[1::2]), _turn(q[1], N[0::2]), atol=1e-12)
+    # float32 in, float32 out (what the renderer takes); bad input named
+    V32, N32 = surface_sector(P.astype(np.float32), n)
+    assert V32.dtype == N32.dtype == np.float32
+    with pytest.raises(ValueError, match="n_around"):
+        surface_sector(P, 2)
+    with pytest.raises(ValueError, match="joints"):
+        surface_sector(P[:1], n)
 
 
 def test_sweep_recording_round_trip(tmp_path):
@@ -56,14 +105,12 @@ def test_sweep_recording_round_trip(tmp_path):
 
 def test_interrupted_recording_leaves_nothing(tmp_path):
     target = tmp_path / "x.rrd"
-    with pytest.raises(RuntimeError):
-        with atomic_recording(target) as rec:
-            rec.log("a", __import__("rerun").Scalars(1.0))
-            raise RuntimeError("interrupted")
+    with pytest.raises(RuntimeError), atomic_recording(target) as rec:
+        rec.log("a", __import__("rerun").Scalars(1.0))
+        raise RuntimeError("interrupted")
     assert not target.exists() and not list(tmp_path.iterdir())
-    with pytest.raises(ValueError, match=".rrd"):
-        with atomic_recording(tmp_path / "x.txt"):
-            pass
+    with pytest.raises(ValueError, match=".rrd"), atomic_recording(tmp_path / "x.txt"):
+        pass
 
 
 def test_shapes_from_a_force_table_match_its_stored_joints():

@@ -36,6 +36,34 @@ def column(chunks, entity: str, name: str):
     return np.array([r[0] for r in rows]), [r[1] for r in rows]
 
 
+def frame_poses(chunks, frame: str):
+    """Times (s) and poses (translation (T, 3), quaternion xyzw (T, 4)) of one named frame,
+    from the rows of ``/world/frames`` whose child frame it is (parent: the world)."""
+    rows = []
+    for c in chunks:
+        if str(c.entity_path) != "/world/frames":
+            continue
+        rb = c.to_record_batch()
+        t = rb.column("sim_time").to_numpy().astype("int64") / 1e9
+        child = rb.column("Transform3D:child_frame").to_pylist()
+        parent = rb.column("Transform3D:parent_frame").to_pylist()
+        tr = rb.column("Transform3D:translation").to_pylist()
+        q = rb.column("Transform3D:quaternion").to_pylist()
+        for k in range(len(t)):
+            if child[k] == [frame]:
+                assert parent[k] == ["tf#/world"]
+                rows.append((t[k], tr[k][0], q[k][0]))
+    rows.sort(key=lambda r: r[0])
+    return (np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
+            np.array([r[2] for r in rows]))
+
+
+def rotate(q_xyzw: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Vectors v (..., 3) turned by unit quaternions (..., 4) xyzw."""
+    u, w = q_xyzw[..., :3], q_xyzw[..., 3:]
+    return v + 2 * np.cross(u, np.cross(u, v) + w * v)
+
+
 def static_value(chunks, entity: str, name: str):
     for c in chunks:
         if str(c.entity_path) == entity:
@@ -48,7 +76,7 @@ def static_value(chunks, entity: str, name: str):
 def run(worm, rec, n_steps: int, gait=None):
     """Steps of 10 ms, offering the recorder a frame after each; returns what was drawn."""
     gait = gait or TravellingWave(period_s=0.2)
-    seen = {"F": [], "lid0": [], "site": []}
+    seen = {"F": [], "lid0": [], "site": [], "geom_xpos": []}
     lid0 = worm.model.body("lid0").id
     for _ in range(n_steps):
         worm.bank.set_command(gait.command_kpa(worm.time_s, worm.n))
@@ -56,7 +84,8 @@ def run(worm, rec, n_steps: int, gait=None):
         if rec.maybe_frame(worm.bank.command_kpa):
             seen["F"].append(worm.bank.force_n)
             seen["lid0"].append(worm.data.xpos[lid0].copy())
-            seen["site"].append(worm.data.site_xpos[rec._sites[0, 0]].copy())
+            seen["site"].append(worm.data.site_xpos[rec._sites[0, :]].copy())
+            seen["geom_xpos"].append(worm.data.geom_xpos.copy())
     return {k: np.asarray(v) for k, v in seen.items()}
 
 
@@ -80,21 +109,50 @@ def test_worm_recording_is_named_from_the_model_and_exact(tmp_path, worm_curves,
     assert len(F) == len(seen["F"]) >= 25
     np.testing.assert_array_equal(np.asarray(F), seen["F"])
     assert np.all(np.diff(t) > 0)
-    # geometry under the body transforms: lid0's pose per frame, its geom in the body frame
-    _, tr = column(chunks, "/world/bodies/lid0", "Transform3D:translation")
-    np.testing.assert_allclose(np.asarray(tr).reshape(-1, 3), seen["lid0"], atol=1e-6)
-    g = worm.model.geom("lid0").id
-    np.testing.assert_allclose(static_value(chunks, "/world/bodies/lid0/lid0",
-                                            "Cylinders3D:centers")[0],
-                               worm.model.geom_pos[g], atol=1e-7)
-    # each muscle's frame starts at its tendon's first site; its mesh is in that frame
-    _, org = column(chunks, "/world/muscles/muscle0", "Transform3D:translation")
-    np.testing.assert_allclose(np.asarray(org).reshape(-1, 3), seen["site"], atol=1e-6)
-    _, verts = column(chunks, "/world/muscles/muscle0/surface", "Mesh3D:vertex_positions")
-    v0 = np.asarray(verts[0])
-    r = np.hypot(v0[:, 0], v0[:, 1])
-    assert np.isclose(r[0], design.r_mm * 1e-3, rtol=1e-6)  # in metres, the lid's radius
-    assert v0[:, 2].min() == 0.0
+    # geometry in its body's frame: each moving body is the named frame body/<name>, its
+    # geoms placed in it; the frame's pose per frame (on /world/frames) puts every geom where
+    # MuJoCo has it
+    _, tr, _ = frame_poses(chunks, "body/lid0")
+    np.testing.assert_allclose(tr, seen["lid0"], atol=1e-6)
+    m = worm.model
+    for body, geom, centres in (("lid0", "lid0", "Cylinders3D:centers"),
+                                ("pad3_2", "pad3_2", "Ellipsoids3D:centers")):
+        entity = f"/world/bodies/{body}/{geom}"
+        assert static_value(chunks, entity, "CoordinateFrame:frame") == [f"body/{body}"]
+        local = np.asarray(static_value(chunks, entity, centres)[0])
+        np.testing.assert_allclose(local, m.geom_pos[m.geom(geom).id], atol=1e-7)
+        t, tr, q = frame_poses(chunks, f"body/{body}")
+        assert len(t) == len(seen["F"])
+        world = tr + rotate(q, local)
+        np.testing.assert_allclose(world, seen["geom_xpos"][:, m.geom(geom).id], atol=2e-6)
+    # each muscle is the frame tendon/<name>: origin at its tendon's first site, z along it
+    _, org, q = frame_poses(chunks, "tendon/muscle0")
+    np.testing.assert_allclose(org, seen["site"][:, 0], atol=1e-6)
+    axis = seen["site"][:, 1] - seen["site"][:, 0]
+    z = rotate(q, np.array([0.0, 0.0, 1.0]))
+    np.testing.assert_allclose(z, axis / np.linalg.norm(axis, axis=1)[:, None], atol=1e-6)
+    surface = "/world/muscles/muscle0/surface"
+    assert static_value(chunks, surface, "CoordinateFrame:frame") == ["tendon/muscle0"]
+    # the surface is one sector per frame, drawn turned about z by its instance poses: turned,
+    # the sectors make the whole revolved meridian (the MuJoCo tendon's length at the top)
+    _, verts = column(chunks, surface, "Mesh3D:vertex_positions")
+    _, normals = column(chunks, surface, "Mesh3D:vertex_normals")
+    turns = np.asarray(static_value(chunks, surface, "InstancePoses3D:quaternions"))
+    assert turns.shape == (rec.n_around, 4)
+    v0 = np.asarray(verts[0]).reshape(-1, 2, 3)  # rings x (first, second meridian)
+    n0 = np.asarray(normals[0]).reshape(-1, 2, 3)
+    r = np.hypot(v0[..., 0], v0[..., 1])
+    assert np.allclose(r[0], design.r_mm * 1e-3, rtol=1e-6)  # in metres, the lid's radius
+    assert v0[:, :, 2].min() == 0.0
+    np.testing.assert_allclose(v0[-1, 0, 2], np.linalg.norm(axis[0]), rtol=1e-6)
+    for k in range(rec.n_around):  # instance k's second meridian is instance k+1's first
+        np.testing.assert_allclose(rotate(turns[k], v0[:, 1]),
+                                   rotate(turns[(k + 1) % rec.n_around], v0[:, 0]), atol=1e-7)
+        np.testing.assert_allclose(rotate(turns[k], n0[:, 1]),
+                                   rotate(turns[(k + 1) % rec.n_around], n0[:, 0]), atol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(n0, axis=-1), 1.0, atol=1e-6)
+    mid = len(v0) // 2  # at the waist the normal points out of the axis
+    assert np.dot(n0[mid, 0, :2], v0[mid, 0, :2]) > 0.99 * np.linalg.norm(v0[mid, 0, :2])
 
 
 def test_series_are_named_coloured_and_in_the_blueprint(tmp_path, worm_curves, design):
@@ -153,6 +211,8 @@ def test_the_path_is_checked_when_the_recorder_is_made(tmp_path, worm_curves, de
             RecordRerun(gym.make("hpam/Worm-v0"), bad)
     with pytest.raises(ValueError, match="fps"):
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, fps=0.0)
+    with pytest.raises(ValueError, match="n_around"):
+        SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, n_around=2)
     with pytest.raises(ValueError, match="flush_every_s"):
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design,
                     flush_every_s=float("nan"))
@@ -237,8 +297,8 @@ def test_a_recording_killed_mid_run_is_readable_up_to_its_last_second(tmp_path):
     assert t[-1] >= confirmed >= t_kill - 1.0  # lost at most the last second of simulated time
     assert len(t) == len(F) >= 30 * (t_kill - 1.0)
     assert np.all(np.isfinite(np.asarray(F)))
-    _, tr = column(chunks, "/world/bodies/lid0", "Transform3D:translation")
-    assert len(tr) == len(t)  # the 3D scene up to the same frame
+    t_lid, _, _ = frame_poses(chunks, "body/lid0")
+    assert len(t_lid) == len(t)  # the 3D scene up to the same frame
 
 
 def test_writes_do_not_wait_and_are_confirmed_within_the_bound(tmp_path, worm_curves, design):
