@@ -157,6 +157,32 @@ def muscle_frames(a: np.ndarray, b: np.ndarray, site_mat: np.ndarray):
     return a, np.stack([x, y, z], axis=-1), L
 
 
+class _FrameBuffer:
+    """The raw state of one chunk's frames, row k per frame, in arrays allocated once and grown
+    by doubling (a chunk holds ``0.9 flush_every_s * fps`` frames when taken at ``fps``, more if
+    :meth:`SimRecorder.frame` is called at every step). ``buf[name]`` is the filled part."""
+
+    def __init__(self, shapes: dict[str, tuple[int, ...]], capacity: int = 32) -> None:
+        self._shapes, self.n = shapes, 0
+        self._a = {k: np.empty((capacity, *s)) for k, s in shapes.items()}
+
+    def next_row(self) -> dict[str, np.ndarray]:
+        """The arrays, with room for row ``n`` (the caller fills it, then increments ``n``)."""
+        cap = len(self._a["t"])
+        if self.n == cap:
+            grown = {k: np.empty((2 * cap, *s)) for k, s in self._shapes.items()}
+            for k, a in self._a.items():
+                grown[k][:cap] = a
+            self._a = grown
+        return self._a
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self._a[name][: self.n]
+
+    def __len__(self) -> int:
+        return self.n
+
+
 class SimRecorder:
     """Record a MuJoCo simulation with a muscle bank to a Rerun ``.rrd`` file, streamed.
 
@@ -241,7 +267,8 @@ class SimRecorder:
         self._views: tuple[bool, bool] | None = None  # (actions, reward) in the sent blueprint
         self._step_views = bool(step_views)
         self._actions_named = False
-        self._clear()
+        self._cols: _FrameBuffer | None = None  # made once the scene's moving bodies are known
+        self._steps: list[tuple[float, np.ndarray | None, float | None]] = []
         self._closed = False
         self.frames_written = 0
         self.rec = rr.RecordingStream(application_id)
@@ -258,9 +285,8 @@ class SimRecorder:
 
     # ---- set-up --------------------------------------------------------------------------------
     def _clear(self) -> None:
-        self._cols: dict[str, list] = {"t": [], "eps": [], "p": [], "c": [], "F": [],
-                                       "sites": [], "site_mat": [], "bx": [], "bq": []}
-        self._steps: list[tuple[float, np.ndarray | None, float | None]] = []
+        self._cols.n = 0
+        self._steps = []
 
     def _tendon_sites(self) -> np.ndarray:
         m = self.model
@@ -280,6 +306,10 @@ class SimRecorder:
         rec = self.rec
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self._scene = log_scene(rec, self.model, self.data)
+        n, B = self.bank.n, len(self._scene.moving_ids)
+        self._cols = _FrameBuffer({"t": (), "eps": (n,), "p": (n,), "c": (n,), "F": (n,),
+                                   "sites": (n, 2, 3), "site_mat": (n, 9), "bx": (B, 3),
+                                   "bq": (B, 4)})
         colors = _palette(self.bank.n)
         self._colors = colors
         for k, path in enumerate(self._muscle_paths):
@@ -296,7 +326,13 @@ class SimRecorder:
                 rec.log(f"{path}/fibers", rr.LineStrips3D.from_fields(
                     radii=0.0002, colors=[50, 50, 60]), frame, static=True)
         # every moving frame's name, per row of world/frames (frame-major: all frames at t0, ...)
+        import pyarrow as pa
+
         self._frame_names = list(self._scene.moving_frames) + self._muscle_frames
+        # as arrow strings once: a chunk's rows take from them (a Python list of a thousand
+        # names per chunk is converted string by string)
+        self._frame_names_pa = pa.array(self._frame_names, pa.utf8())
+        self._world_frame_pa = pa.array([WORLD_FRAME], pa.utf8())
         names = self.muscle_names
         for key, suffix, width in (("force_n", "", 2.0), ("pressure_kpa", "", 2.0),
                                    ("command_kpa", " command", 1.0), ("eps", "", 2.0)):
@@ -354,17 +390,19 @@ class SimRecorder:
         if action is not None or reward is not None:
             self.log_step(action, reward)
         t = float(self.data.time)
-        b, d, c = self.bank, self.data, self._cols
-        c["t"].append(t)
-        c["eps"].append(b.eps)
-        c["p"].append(b.pressure_kpa.copy())
-        c["c"].append(b.command_kpa.copy())
-        c["F"].append(b.force_n)
-        c["sites"].append(d.site_xpos[self._sites].copy())
-        c["site_mat"].append(d.site_xmat[self._sites[:, 0]].copy())
+        b, d, buf = self.bank, self.data, self._cols
+        a, k = buf.next_row(), buf.n
+        a["t"][k] = t
+        a["eps"][k] = b.eps
+        a["p"][k] = b.pressure_kpa
+        a["c"][k] = b.command_kpa
+        a["F"][k] = b.force_n
+        np.take(d.site_xpos, self._sites, axis=0, out=a["sites"][k])
+        np.take(d.site_xmat, self._sites[:, 0], axis=0, out=a["site_mat"][k])
         ids = self._scene.moving_ids
-        c["bx"].append(d.xpos[ids].copy())
-        c["bq"].append(d.xquat[ids].copy())
+        np.take(d.xpos, ids, axis=0, out=a["bx"][k])
+        np.take(d.xquat, ids, axis=0, out=a["bq"][k])
+        buf.n = k + 1
         # confirm the last write before a crash could lose more than flush_every_s
         dt = 1.0 / self.fps  # the next frame's distance
         if self._pending_t is not None and t + dt > self._pending_t + self._confirm_s + 1e-9:
@@ -391,11 +429,11 @@ class SimRecorder:
     def _write(self, wait: bool) -> None:
         """Send what is buffered; wait until it is on the file, or only start the write (then
         it is confirmed later, in :meth:`frame`)."""
-        if self._cols["t"] or self._steps:
+        if len(self._cols) or self._steps:
             self._send()
-            if self._cols["t"]:
-                self._flushed_t = self._cols["t"][-1]
-                self.frames_written += len(self._cols["t"])
+            if len(self._cols):
+                self._flushed_t = float(self._cols["t"][-1])
+                self.frames_written += len(self._cols)
             self._clear()
         if wait:
             self._confirm()
@@ -470,11 +508,12 @@ class SimRecorder:
         quat = np.concatenate([xyzw(np.asarray(c["bq"]).reshape(nf, B, 4)), muscle_quat],
                               axis=1)  # (frames, K, 4)
         t = np.repeat(np.asarray(c["t"]), K)
+        rows = np.tile(np.arange(K, dtype=np.int32), nf)
         self.rec.send_columns(FRAMES_ENTITY, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                               columns=rr.Transform3D.columns(
                                   translation=pos.reshape(-1, 3), quaternion=quat.reshape(-1, 4),
-                                  child_frame=self._frame_names * nf,
-                                  parent_frame=[WORLD_FRAME] * (nf * K)))
+                                  child_frame=self._frame_names_pa.take(rows),
+                                  parent_frame=self._world_frame_pa.take(0 * rows)))
 
     def _send_steps(self) -> None:
         import rerun as rr
