@@ -143,6 +143,26 @@ class _Column:
         return self._descriptor
 
 
+class TiledStrings:
+    """A list of strings repeated ``reps`` times as one arrow utf8 array, built from its byte
+    buffers with numpy (``pa.array`` of a Python list converts string by string; arrow's
+    ``take`` loads its compute kernels, 80 ms, on first use)."""
+
+    def __init__(self, names) -> None:
+        enc = [str(n).encode() for n in names]
+        self._n = len(enc)
+        self._lens = np.array([len(e) for e in enc], dtype=np.int32)
+        self._data = np.frombuffer(b"".join(enc), dtype=np.uint8)
+
+    def __call__(self, reps: int):
+        import pyarrow as pa
+
+        offsets = np.zeros(self._n * reps + 1, dtype=np.int32)
+        np.cumsum(np.tile(self._lens, reps), out=offsets[1:])
+        return pa.StringArray.from_buffers(self._n * reps, pa.py_buffer(offsets),
+                                           pa.py_buffer(np.tile(self._data, reps)))
+
+
 def muscle_frames(a: np.ndarray, b: np.ndarray, site_mat: np.ndarray):
     """From the tendon end sites a, b (..., 3) and the first site's rotation (..., 3, 3):
     origin a, rotation (..., 3, 3) with z along the tendon, and the tendon length (...)."""
@@ -326,13 +346,9 @@ class SimRecorder:
                 rec.log(f"{path}/fibers", rr.LineStrips3D.from_fields(
                     radii=0.0002, colors=[50, 50, 60]), frame, static=True)
         # every moving frame's name, per row of world/frames (frame-major: all frames at t0, ...)
-        import pyarrow as pa
-
         self._frame_names = list(self._scene.moving_frames) + self._muscle_frames
-        # as arrow strings once: a chunk's rows take from them (a Python list of a thousand
-        # names per chunk is converted string by string)
-        self._frame_names_pa = pa.array(self._frame_names, pa.utf8())
-        self._world_frame_pa = pa.array([WORLD_FRAME], pa.utf8())
+        self._child_frames = TiledStrings(self._frame_names)  # a chunk's rows, as arrow
+        self._parent_frames = TiledStrings([WORLD_FRAME] * len(self._frame_names))
         names = self.muscle_names
         for key, suffix, width in (("force_n", "", 2.0), ("pressure_kpa", "", 2.0),
                                    ("command_kpa", " command", 1.0), ("eps", "", 2.0)):
@@ -508,12 +524,11 @@ class SimRecorder:
         quat = np.concatenate([xyzw(np.asarray(c["bq"]).reshape(nf, B, 4)), muscle_quat],
                               axis=1)  # (frames, K, 4)
         t = np.repeat(np.asarray(c["t"]), K)
-        rows = np.tile(np.arange(K, dtype=np.int32), nf)
         self.rec.send_columns(FRAMES_ENTITY, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                               columns=rr.Transform3D.columns(
                                   translation=pos.reshape(-1, 3), quaternion=quat.reshape(-1, 4),
-                                  child_frame=self._frame_names_pa.take(rows),
-                                  parent_frame=self._world_frame_pa.take(0 * rows)))
+                                  child_frame=self._child_frames(nf),
+                                  parent_frame=self._parent_frames(nf)))
 
     def _send_steps(self) -> None:
         import rerun as rr

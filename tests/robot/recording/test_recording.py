@@ -371,3 +371,12 @@ def test_gym_wrapper_logs_every_step_action_and_reward(tmp_path):
     np.testing.assert_allclose(np.asarray(A), np.asarray(actions), rtol=1e-6)
     tf, _ = column(chunks, "/muscles/force_n", "Scalars:scalars")
     assert len(tf) < len(t)  # the physics at 30 frames/s
+
+
+def test_tiled_strings_are_the_names_repeated():
+    from hpam_robot.recording.recorder import TiledStrings
+
+    names = ["body/lid0", "tendon/müscle", "", "x"]
+    got = TiledStrings(names)(3)
+    assert str(got.type) == "string" and got.to_pylist() == names * 3
+    assert TiledStrings(names)(0).to_pylist() == []
