@@ -14,7 +14,9 @@ What is counted (the machine is shared, so CPU time, not wall time, and the best
 - ``CPU ms/fr`` = (main + rerun thr) / frames, and ``of run`` that CPU time over the CPU time
   of the unrecorded run;
 - ``wall ms/fr``: wall time the loop spends inside the recorder (noisy under load; it includes
-  waiting for the file at each write).
+  waiting for the file at each write);
+- ``open ms``: main-thread CPU time of making the recorder (the static scene, the blueprint),
+  once per recording, not in the per-frame figures.
 
     python benchmarks/bench_recording.py [--duration 10] [--repeat 3]
 """
@@ -59,13 +61,14 @@ class Timed:
 
 def run_once(cfg, curves, design, duration_s, fps, fibers, path):
     """One run; returns (process CPU s, other threads' CPU s, frames, main CPU s in the
-    recorder, wall s in the recorder, file bytes)."""
+    recorder, wall s in the recorder, file bytes, main CPU s to make the recorder)."""
     worm = Worm(cfg, curves=curves)
     p0, m0 = time.process_time(), time.thread_time()
     rec = None
     if fibers is not None:
         rec = Timed(SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=fps,
                                 fibers=fibers))
+    opened = time.thread_time() - m0
     simulate(worm, TravellingWave(), duration_s, recorder=rec)
     frames = size = 0
     if rec is not None:
@@ -74,7 +77,7 @@ def run_once(cfg, curves, design, duration_s, fps, fibers, path):
     # process CPU counts every thread, also those that ended (Rerun's, at close)
     proc, main = time.process_time() - p0, time.thread_time() - m0
     return (proc, proc - main, frames, rec.cpu_s if rec else 0.0, rec.wall_s if rec else 0.0,
-            size)
+            size, opened)
 
 
 def main(argv=None) -> int:
@@ -103,19 +106,20 @@ def main(argv=None) -> int:
           f"shape table built once in {t_shapes:.2f} s (only when logging); best of "
           f"{args.repeat} (CPU time); load average {load:.1f} on {os.cpu_count()} CPUs")
     print(f"{'logging':>16} {'run CPU s':>9} {'frames':>7} {'main ms/fr':>10} "
-          f"{'rerun thr':>9} {'CPU ms/fr':>9} {'of run':>7} {'wall ms/fr':>10} {'MB':>6}")
+          f"{'rerun thr':>9} {'CPU ms/fr':>9} {'of run':>7} {'wall ms/fr':>10} {'MB':>6} "
+          f"{'open ms':>7}")
     print(f"{'off':>16} {base_cpu:>9.2f} {0:>7} {'':>10} {'':>9} {'':>9} {'':>7} {'':>10} "
           f"{0:>6.1f}")
     for fibers in (False, True):
         def cost(r):
             return r[3] + max(r[1] - base_other, 0.0)
-        proc, other, frames, main_s, wall_s, size = min(runs[fibers], key=cost)
+        proc, other, frames, main_s, wall_s, size, opened = min(runs[fibers], key=cost)
         name = "meshes + fibers" if fibers else "meshes only"
         thr = max(other - base_other, 0.0)
         print(f"{name:>16} {proc:>9.2f} {frames:>7} {1e3 * main_s / frames:>10.3f} "
               f"{1e3 * thr / frames:>9.3f} {1e3 * (main_s + thr) / frames:>9.3f} "
               f"{(main_s + thr) / base_cpu:>6.1%} {1e3 * wall_s / frames:>10.3f} "
-              f"{size / 1e6:>6.1f}")
+              f"{size / 1e6:>6.1f} {1e3 * opened:>7.1f}")
     print("CPU ms/fr = (main thread in the recorder + Rerun's threads) / frames; 'of run' = that "
           "over the unrecorded run's CPU time")
     print("(targets: <= 0.5 ms per frame and <= 25 % of the run)")
