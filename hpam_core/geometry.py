@@ -47,6 +47,33 @@ def surface_vertices(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
     return verts.reshape(joints.shape[:-2] + (-1, 3))
 
 
+def _meridian_normal(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The outward unit normal of the revolved meridian at each joint (..., N), as its radial
+    and axial parts (n_r, n_z) = (dz, -dr) / |(dr, dz)|, from central differences of (r, z)
+    along the joints (one-sided at the ends)."""
+    r = np.hypot(joints[..., 0], joints[..., 1])
+    dr = np.gradient(r, axis=-1)
+    dz = np.gradient(joints[..., 2], axis=-1)
+    norm = np.hypot(dr, dz)
+    return dz / norm, -dr / norm
+
+
+def surface_normals(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
+    """Outward unit normals (..., N * n_around, 3) at :func:`surface_vertices`' vertices."""
+    joints = np.asarray(joints)
+    if joints.dtype not in (np.float32, np.float64):
+        joints = joints.astype(float)
+    if joints.ndim < 2 or joints.shape[-1] != 3 or joints.shape[-2] < 2:
+        raise ValueError(f"joints must have shape (..., N >= 2, 3), got {joints.shape}")
+    nr, nz = _meridian_normal(joints)
+    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False).astype(joints.dtype)
+    out = np.empty(joints.shape[:-1] + (n_around, 3), dtype=joints.dtype)
+    out[..., 0] = nr[..., None] * np.cos(t)
+    out[..., 1] = nr[..., None] * np.sin(t)
+    out[..., 2] = nz[..., None]
+    return out.reshape(joints.shape[:-2] + (-1, 3))
+
+
 def surface_mesh(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np.ndarray]:
     """The rubber surface: vertices (N * n_around, 3) in mm and triangles (T, 3) (uint32)."""
     joints = np.asarray(joints, dtype=float)
@@ -75,8 +102,7 @@ def surface_sector(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, 
     the data): vertices and outward unit normals, each (..., 2 N, 3), ring-major at the angles 0
     and 2 pi / n_around, in the joints' float type.
 
-    Normals are the meridian's (central differences of (r, z) along the joints, one-sided at
-    the ends) turned out of the axis: n = (dz cos t, dz sin t, -dr) / |(dr, dz)|, equal on the
+    Normals are :func:`surface_normals`' (the meridian's, turned out of the axis), equal on the
     shared edge of two sectors, so the drawn surface has no seams."""
     joints = np.asarray(joints)
     if joints.dtype not in (np.float32, np.float64):
@@ -87,8 +113,8 @@ def surface_sector(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, 
         raise ValueError(f"n_around must be >= 3, got {n_around}")
     r = np.hypot(joints[..., 0], joints[..., 1])
     z = joints[..., 2]
-    dr, dz = np.gradient(r, axis=-1), np.gradient(z, axis=-1)
-    norm = np.hypot(dr, dz)
+    nr, nz = _meridian_normal(joints)
+    nr, nz = nr[..., None], nz[..., None]
     t = np.array([0.0, 2.0 * np.pi / n_around])
     c, s = np.cos(t).astype(joints.dtype), np.sin(t).astype(joints.dtype)
     shape = joints.shape[:-1] + (2, 3)
@@ -96,7 +122,6 @@ def surface_sector(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, 
     verts[..., 0] = r[..., None] * c
     verts[..., 1] = r[..., None] * s
     verts[..., 2] = z[..., None]
-    nr, nz = (dz / norm)[..., None], (-dr / norm)[..., None]
     normals[..., 0] = nr * c
     normals[..., 1] = nr * s
     normals[..., 2] = nz

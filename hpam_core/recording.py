@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .atomic import atomic_target, check_file_target
-from .geometry import fiber_strips, surface_mesh
+from .geometry import fiber_strips, surface_mesh, surface_normals
 from .sweep import SweepResult
 
 MM_TO_M = 1e-3  # the recordings' 3D unit is the metre, as the robot recordings' (MuJoCo's)
@@ -49,8 +49,8 @@ def log_muscle(rec, entity: str, joints: np.ndarray, n_fibers: int, *, n_around:
     verts, tris = surface_mesh(joints, n_around)
     rec.log(
         f"{entity}/surface",
-        rr.Mesh3D(vertex_positions=verts * scale, triangle_indices=tris,
-                  albedo_factor=[0.85, 0.55, 0.35, 0.55]),
+        rr.Mesh3D(vertex_positions=verts * scale, vertex_normals=surface_normals(joints, n_around),
+                  triangle_indices=tris, albedo_factor=[0.85, 0.55, 0.35, 0.55]),
     )
     if n_fibers >= 2:
         strips = fiber_strips(joints, n_fibers - n_fibers % 2) * scale

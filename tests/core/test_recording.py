@@ -7,6 +7,7 @@ from hpam_core.geometry import (
     sector_topology,
     sector_turns,
     surface_mesh,
+    surface_normals,
     surface_sector,
 )
 from hpam_core.recording import atomic_recording, record_sweep
@@ -62,6 +63,10 @@ def test_a_sector_turned_by_its_instance_poses_is_the_whole_surface():
     assert np.max(np.abs(np.sum(chord * mid, 1)) / np.linalg.norm(chord, axis=1)) < 0.05
     assert np.all(np.sum(N[:, :2] * V[:, :2], 1) > 0)
     np.testing.assert_allclose(_turn(q[0], N[1::2]), _turn(q[1], N[0::2]), atol=1e-12)
+    # ... and the whole surface's normals, at surface_mesh's vertices, turned sector normals
+    NF = surface_normals(P, n).reshape(12, n, 3)
+    for k in range(n):
+        np.testing.assert_allclose(_turn(q[k], N[0::2]), NF[:, k], atol=1e-12)
     # float32 in, float32 out (what the renderer takes); bad input named
     V32, N32 = surface_sector(P.astype(np.float32), n)
     assert V32.dtype == N32.dtype == np.float32
