@@ -155,6 +155,26 @@ def test_worm_recording_is_named_from_the_model_and_exact(tmp_path, worm_curves,
     assert np.dot(n0[mid, 0, :2], v0[mid, 0, :2]) > 0.99 * np.linalg.norm(v0[mid, 0, :2])
 
 
+def rerun_verify(*paths):
+    """``rerun rrd verify``: the files load and every component is interpreted by Rerun itself
+    (the CLI installed with rerun-sdk)."""
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("rerun")
+    out = subprocess.run([str(exe), "rrd", "verify", *map(str, paths)], capture_output=True,
+                         text=True, env={"RERUN_ANALYTICS": "0", "PATH": ""}, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert f"{len(paths)} file" in out.stderr + out.stdout
+
+
+def test_recordings_pass_rerun_verify(tmp_path, worm_curves, design):
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "worm.rrd"
+    with SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=100.0) as rec:
+        run(worm, rec, 20)
+    rerun_verify(path)
+
+
 def test_series_are_named_coloured_and_in_the_blueprint(tmp_path, worm_curves, design):
     from rerun.chunk import RrdReader
 
