@@ -161,8 +161,9 @@ def rerun_verify(*paths):
     from pathlib import Path
 
     exe = Path(sys.executable).with_name("rerun")
-    out = subprocess.run([str(exe), "rrd", "verify", *map(str, paths)], capture_output=True, check=False,
-                         text=True, env={"RERUN_ANALYTICS": "0", "PATH": ""}, timeout=120)
+    out = subprocess.run([str(exe), "rrd", "verify", *map(str, paths)], capture_output=True,
+                         check=False, text=True, env={"RERUN_ANALYTICS": "0", "PATH": ""},
+                         timeout=120)
     assert out.returncode == 0, out.stderr[-2000:]
     assert f"{len(paths)} file" in out.stderr + out.stdout
 
