@@ -351,7 +351,7 @@ def test_writes_do_not_wait_and_are_confirmed_within_the_bound(tmp_path, worm_cu
         assert min(w for w in waited if w > t0) - t0 <= 0.02 + 1e-9
     assert max(lag) <= 0.2 + 1e-9  # the bound holds at every step
     t, _ = column(read_chunks(tmp_path / "w.rrd"), "/muscles/force_n", "Scalars:scalars")
-    assert t[-1] >= rec.confirmed_t - 1e-12  # what is confirmed is on the file
+    assert t[-1] >= rec.confirmed_t - 1e-9  # confirmed is on the file (times are whole ns)
     rec.close()
 
 
