@@ -39,19 +39,28 @@ EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports it
 
 class HelpFormatter(argparse.HelpFormatter):
     """Appends ``(default: X)`` to an option's help when it has a default worth showing (not
-    None, not a flag's False, not already written in the help)."""
+    None, not a flag's False, not an empty list of a repeatable option, not already written in
+    the help)."""
 
     def _get_help_string(self, action: argparse.Action) -> str:
         help_ = action.help or ""
         d = action.default
+        # identity, not ==: a default of 0 (a seed) equals False and is worth showing
+        unset = d is None or d is False or d is argparse.SUPPRESS or (isinstance(d, list) and not d)
         if (
             action.option_strings
-            and d not in (None, False, argparse.SUPPRESS)
+            and not unset
             and "default" not in help_
             and not isinstance(action, argparse._HelpAction)
         ):
             help_ += " (default: %(default)s)"
         return help_
+
+
+class RawDescriptionHelpFormatter(argparse.RawDescriptionHelpFormatter, HelpFormatter):
+    """:class:`HelpFormatter` that keeps the description's own line breaks (a module docstring
+    with paragraphs); a sub-parser given argparse's own RawDescriptionHelpFormatter would drop
+    the defaults."""
 
 
 class Parser(argparse.ArgumentParser):
@@ -75,7 +84,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _command_name(args: argparse.Namespace) -> str:
-    sub = getattr(args, "table_command", None)
+    """``hpam table build``, ``hpam map plot``: a sub-command's own sub-parsers store their
+    choice in ``<command>_command``."""
+    sub = getattr(args, f"{args.command}_command", None)
     return f"hpam {args.command}" + (f" {sub}" if sub else "")
 
 

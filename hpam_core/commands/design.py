@@ -13,14 +13,16 @@ import json
 from pathlib import Path
 
 from ..atomic import check_dir_target
+from ..cli import RawDescriptionHelpFormatter
 from ..design import PRESETS, preset
 from ..executors import ENGINES, SerialExecutor
+from ..inverse.problem import BASE_PRESET, Limits
 from . import progress_bar
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("design", help="inverse design: targets and limits -> ranked designs",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=__doc__, formatter_class=RawDescriptionHelpFormatter)
     p.add_argument("--spec", help="a design problem as JSON (the flags below add to it)")
     p.add_argument("--stroke", action="append", default=[], metavar="EPS@P",
                    help="stroke target: eps_max >= EPS at P kPa (repeatable)")
@@ -28,23 +30,35 @@ def add_parser(sub) -> None:
                    help="force target: F >= F newtons at contraction EPS, P kPa (repeatable)")
     p.add_argument("--curve", default=None, metavar="EPS:F,...@P",
                    help="a target force curve at P kPa")
+    lim = Limits()  # what a limit given neither here nor in --spec is
+    spec = ", or the --spec's"
     p.add_argument("--r-max-mm", type=float, default=None,
-                   help="largest radius, lids and bulge (mm; default 30)")
-    p.add_argument("--h-max-mm", type=float, default=None, help="largest relaxed height (mm)")
-    p.add_argument("--p-kpa-max", type=float, default=None, help="supply pressure (kPa)")
-    p.add_argument("--r-min-mm", type=float, default=None, help="smallest end radius (mm)")
-    p.add_argument("--h-min-mm", type=float, default=None, help="smallest relaxed height (mm)")
-    for name in ("alpha-deg", "t-mm", "fiber-diameter-mm"):
-        p.add_argument(f"--{name}", default=None, metavar="LO:HI", help=f"range of {name}")
-    p.add_argument("--n-fibers", default=None, metavar="N,N,...", help="fiber counts to try")
+                   help=f"largest radius, lids and bulge (mm; default: {lim.r_max_mm:g}{spec})")
+    p.add_argument("--h-max-mm", type=float, default=None,
+                   help=f"largest relaxed height (mm; default: {lim.h_max_mm:g}{spec})")
+    p.add_argument("--p-kpa-max", type=float, default=None,
+                   help=f"supply pressure (kPa; default: {lim.p_kpa_max:g}{spec})")
+    p.add_argument("--r-min-mm", type=float, default=None,
+                   help=f"smallest end radius (mm; default: {lim.r_min_mm:g}{spec})")
+    p.add_argument("--h-min-mm", type=float, default=None,
+                   help=f"smallest relaxed height (mm; default: {lim.h_min_mm:g}{spec})")
+    for name in ("alpha_deg", "t_mm", "fiber_diameter_mm"):
+        lo, hi = getattr(lim, name)
+        p.add_argument(f"--{name.replace('_', '-')}", default=None, metavar="LO:HI",
+                       help=f"range of {name} (default: {lo:g}:{hi:g}{spec})")
+    p.add_argument("--n-fibers", default=None, metavar="N,N,...",
+                   help=f"fiber counts to try (default: {','.join(map(str, lim.n_fibers))}{spec})")
     p.add_argument("--preset", default=None,
-                   help=f"base design (rubber, fiber modulus, N), one of {sorted(PRESETS)}")
-    p.add_argument("--n-joints", type=int, default=None, help="joints per fiber N of the base")
+                   help=f"base design (rubber, fiber modulus, N), one of {sorted(PRESETS)} "
+                   f"(default: {BASE_PRESET}{spec})")
+    p.add_argument("--n-joints", type=int, default=None,
+                   help="joints per fiber N of the base (default: the base's)")
     p.add_argument("--coarse", type=int, default=48, help="coarse designs per fiber count")
     p.add_argument("--seed", type=int, default=0, help="seed of the coarse sample")
     p.add_argument("--out", default="design", help="output directory (default: ./design)")
     p.add_argument("--engine", choices=ENGINES, default="auto", help="engine of the coarse map")
-    p.add_argument("--workers", type=int, default=None, help="worker processes")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes (default: CPUs)")
     p.add_argument("--scheduler", default=None, help="a running Dask scheduler's address")
     p.add_argument("--no-table", action="store_true", help="do not build the winner's table")
     p.add_argument("--table-n-p", type=int, default=None,
@@ -118,7 +132,7 @@ def problem_from_args(args: argparse.Namespace):
             raise ValueError(f"--n-fibers takes N,N,..., got {args.n_fibers!r}") from None
     d["limits"] = lim
     if args.preset is not None or args.n_joints is not None:
-        base = preset(args.preset or d.get("preset", "table1-a60"))
+        base = preset(args.preset or d.get("preset", BASE_PRESET))
         if args.n_joints is not None:
             base = base.with_(n_joints=args.n_joints)
         d.pop("preset", None)

@@ -10,6 +10,7 @@ import argparse
 import time
 
 from ..atomic import check_dir_target, check_file_target
+from ..cli import RawDescriptionHelpFormatter
 from ..design import PRESETS, preset
 from ..executors import ENGINES
 from . import progress_bar
@@ -29,17 +30,19 @@ def add_parser(sub) -> None:
     msub = p.add_subparsers(dest="map_command", required=True)
 
     b = msub.add_parser("build", help="evaluate a grid or sample of designs and save the map",
-                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                        description=__doc__, formatter_class=RawDescriptionHelpFormatter)
     b.add_argument("--out", required=True, help="output .parquet")
     b.add_argument("--preset", default="table1-a60",
                    help=f"base design for the fields not on an axis, one of {sorted(PRESETS)}")
     b.add_argument("--no-bending", action="store_true", help="switch fiber bending off")
-    b.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure")
+    b.add_argument("--stretch", choices=["meridian", "paper"], help="meridional stretch measure (default: the preset's)")
     for a in AXES:
         b.add_argument("--" + a.replace("_", "-"), dest=a, metavar="VALUES",
-                       help=f"axis {a}: a,b,c or lo:hi:n (lo:hi or one value with --sample)")
+                       help=f"axis {a}: a,b,c or lo:hi:n (lo:hi or one value with --sample; "
+                       "default: the preset's value, not an axis)")
     b.add_argument("--sample", type=int, default=None, metavar="N",
-                   help="N designs from a Latin hypercube over the axis ranges (lo:hi)")
+                   help="N designs from a Latin hypercube over the axis ranges (lo:hi; default: a "
+                   "grid)")
     b.add_argument("--seed", type=int, default=0, help="seed of --sample")
     b.add_argument("--p-kpa", default="20,50", help="pressures (kPa), e.g. 20,50")
     b.add_argument("--eps", default="0.02,0.05,0.1,0.15",

@@ -24,6 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 from ..design import MuscleDesign, preset
 
+BASE_PRESET = "table1-a60"  # the base design when none is given: the Table 1 prototype, 60 deg
 CONTINUOUS = ("r_mm", "h_max_mm", "alpha_deg", "t_mm", "fiber_diameter_mm")
 
 
@@ -131,7 +132,7 @@ class DesignProblem:
     strokes: tuple[StrokeTarget, ...] = ()
     forces: tuple[ForceTarget, ...] = ()
     limits: Limits = field(default_factory=Limits)
-    base: MuscleDesign = field(default_factory=lambda: preset("table1-a60"))
+    base: MuscleDesign = field(default_factory=lambda: preset(BASE_PRESET))
 
     def __post_init__(self) -> None:
         s = object.__setattr__
@@ -198,7 +199,7 @@ class DesignProblem:
         if "base" in d:
             base = MuscleDesign.from_dict(d["base"])
         else:
-            base = preset(d.get("preset", "table1-a60"))
+            base = preset(d.get("preset", BASE_PRESET))
         return cls(tuple(strokes), tuple(forces), lim, base)
 
 

@@ -77,6 +77,60 @@ def test_option_help_shows_defaults(argv, shown, capsys):
     assert "(default: None)" not in out and "(default: False)" not in out
 
 
+def _all_parsers(parser, name="hpam"):
+    """(name, parser) of every command and sub-command of ``parser``."""
+    import argparse
+
+    yield name, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub_name, sub in action.choices.items():
+                yield from _all_parsers(sub, f"{name} {sub_name}")
+
+
+def test_every_command_shows_its_option_defaults():
+    """Each option of each command that has a default shows it in ``--help`` (a parser with its
+    own formatter_class, such as argparse's RawDescriptionHelpFormatter, would drop them)."""
+    import argparse
+
+    from hpam_core.cli import build_parser
+
+    checked = 0
+    for name, parser in _all_parsers(build_parser()):
+        text = " ".join(parser.format_help().split())
+        assert "(default: None)" not in text and "(default: [])" not in text, name
+        for a in parser._actions:
+            if (not a.option_strings or isinstance(a.default, bool) or a.default is None
+                    or a.default == [] or a.default == argparse.SUPPRESS):
+                continue
+            shown = f"(default: {a.default})" in text or "default" in (a.help or "")
+            assert shown, (name, a.option_strings, a.default)  # or the help says it in words
+            checked += 1
+    assert checked >= 20
+
+
+def test_design_help_gives_the_default_limits():
+    """``hpam design``'s limit options are None on the command line (a --spec may set them);
+    their help gives the values used without either, from :class:`Limits` itself."""
+    from hpam_core.cli import build_parser
+    from hpam_core.inverse import DesignProblem, Limits
+
+    parser = dict(_all_parsers(build_parser()))["hpam design"]
+    text = " ".join(parser.format_help().split())
+    lim = Limits()
+    for value in (lim.r_max_mm, lim.h_max_mm, lim.p_kpa_max, lim.r_min_mm, lim.h_min_mm):
+        assert f"default: {value:g}" in text, value
+    for lo, hi in (lim.alpha_deg, lim.t_mm, lim.fiber_diameter_mm):
+        assert f"default: {lo:g}:{hi:g}" in text, (lo, hi)
+    assert "default: " + ",".join(str(n) for n in lim.n_fibers) in text
+    from dataclasses import fields
+
+    from hpam_core.design import PRESETS, preset
+
+    base = next(f for f in fields(DesignProblem) if f.name == "base").default_factory()
+    assert f"default: {next(k for k in PRESETS if preset(k) == base)}" in text
+
+
 # ---- user errors: one line, non-zero exit, before the long work --------------------------------
 def _one_line_error(capsys, prefix: str) -> str:
     err = capsys.readouterr().err.strip()
@@ -114,10 +168,13 @@ def test_unwritable_outputs_fail_before_the_work_starts(tmp_path, capsys, no_lon
         (["table", "build", "--out", str(a_file / "t.npz")], "is not a directory"),
         (["plot", "fig10", "--out", str(a_file)], "is not a directory"),
         (["plot", "workspace", "--out", str(a_file / "sub")], "is not a directory"),
+        (["map", "build", "--out", str(a_file / "m.parquet")], "is not a directory"),
+        (["design", "--stroke", "0.2@50", "--out", str(a_file)], "is not a directory"),
     ]
     for argv, msg in cases:
         assert main(argv) == 2, argv
-        err = _one_line_error(capsys, f"hpam {argv[0]}")
+        name = " ".join(argv[:2] if argv[0] in ("table", "map") else argv[:1])
+        err = _one_line_error(capsys, f"hpam {name}: error: ")
         assert msg in err and "--" in err, (argv, err)
     npz_dir = tmp_path / "t.npz"
     npz_dir.mkdir()
