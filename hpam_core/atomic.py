@@ -1,14 +1,15 @@
-"""Atomic file writes: what a user built (a table, a trajectory, a recording) is either complete
-on disk or not there; an interrupted write leaves no half-written file.
+"""Atomic file writes: what a user built (a table, a trajectory, a recording, a figure) is either
+complete on disk or not there; an interrupted write leaves no half-written file.
 
-Both helpers write to a temporary file in the target's directory (same file system, so the
+The helpers write to a temporary file in the target's directory (same file system, so the
 final ``os.replace`` is atomic), and remove it if anything fails. :func:`check_file_target` and
 :func:`check_dir_target` say up front (a ``ValueError`` naming the path) whether a write can
 succeed, so a command fails before its long work, not after it.
 
 A write killed outright (``kill -9``, a power cut) cannot remove its temporary. Temporaries carry
-their writer's pid in their name (``.<name>.hpam<pid>.<random>.part``); the first write into a
-directory in a process removes those whose writer is gone, or that are older than
+their writer's pid in their name (``.<name>.hpam<pid>.<random>.part``, ``.tmp``, or the target's
+own suffix: ``.png``, ``.zip``); the first write into a directory in a process removes those
+whose writer is gone, or that are older than
 ``STALE_AGE_S`` (:func:`clean_stale_temporaries`), so they do not pile up.
 """
 
@@ -23,7 +24,8 @@ import time
 from pathlib import Path
 
 STALE_AGE_S = 24 * 3600.0  # a temporary this old is stale even if its pid is alive (pid reuse)
-_TEMP_NAME = re.compile(r"^\..+\.hpam(\d+)\.[^.]+\.(part|tmp)$")
+# .<name>.hpam<pid>.<random>.<suffix>: .part, .tmp, or the target's own suffix (.png, .zip, ...)
+_TEMP_NAME = re.compile(r"^\..+\.hpam(\d+)\.[^.]+\.[A-Za-z0-9]+$")
 
 
 def _temp_prefix(name: str) -> str:
@@ -134,6 +136,16 @@ def atomic_target(path: str | os.PathLike, suffix: str = ".part"):
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def save_figure(fig, path: str | os.PathLike, **savefig_kw) -> Path:
+    """Save a matplotlib figure to ``path`` atomically: ``fig.savefig`` writes a temporary with
+    the same suffix (matplotlib takes the format from it; ``.png`` without one), renamed on
+    success, so a Ctrl-C while drawing leaves no half-written picture. Returns ``path``."""
+    path = Path(path)
+    with atomic_target(path, suffix=path.suffix or ".png") as tmp:
+        fig.savefig(tmp, **savefig_kw)
+    return path
 
 
 @contextlib.contextmanager

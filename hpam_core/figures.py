@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomic import save_figure
 from .design import MuscleDesign, paper_design, preset
 from .solver import ConvergenceError, solve
 from .sweep import sweep
@@ -222,10 +223,7 @@ _MARKERS = "osD^vP*X"
 
 
 def _save(fig, path) -> Path:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
-    return path
+    return save_figure(fig, path, dpi=150, bbox_inches="tight")
 
 
 def plot_fig10(m: ContractionMap, path) -> Path:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..atomic import save_figure
 from ..figures import _mpl
 from .analysis import plane, stroke_force
 from .store import DesignMap
@@ -61,13 +62,7 @@ def plot_plane(m: DesignMap, path, quantity: str = "eps_max", *, p_kpa: float,
         ax.set_ylabel("h_max / r")
         ax.set_title(pl.label, fontsize=9)
     fig.colorbar(cs, ax=list(axes), label=LABELS[quantity])
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    from ..atomic import atomic_target
-
-    with atomic_target(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    return path
+    return save_figure(fig, path, dpi=120, format="png")
 
 
 def plot_pareto(m: DesignMap, path, *, p_kpa: float, eps: float,
@@ -98,12 +93,7 @@ def plot_pareto(m: DesignMap, path, *, p_kpa: float, eps: float,
     ax.set_title("stroke against force" + (f" ({', '.join(lim)})" if lim else ""), fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    path = Path(path)
-    from ..atomic import atomic_target
-
-    with atomic_target(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=120, format="png")
-    return path
+    return save_figure(fig, path, dpi=120, format="png")
 
 
 __all__ = ["plot_pareto", "plot_plane"]

@@ -32,6 +32,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from hpam_core.atomic import save_figure
+
 from ..robots.arm import Arm, ArmConfig, TipDeflection
 
 FD_STEP = 1e-7
@@ -193,9 +195,7 @@ def plot_tip_stiffness(out_png: str | Path, config: ArmConfig | None = None, *,
     fig.suptitle(f"h-PAM arm, {c.n_segments} segments: vented soft, pressurised stiffer "
                  f"(axial spring {c.axial_stiffness_n_per_m:g} N/m, preload "
                  f"{c.axial_preload_n:g} N)")
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=120)
+    out_png = save_figure(fig, out_png, dpi=120)
     plt.close(fig)
     return {"rows": rows, "path": out_png}
 

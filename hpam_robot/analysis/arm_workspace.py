@@ -17,6 +17,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from hpam_core.atomic import save_figure
+
 from .. import units
 from ..actuation.bank import MuscleCurves
 from ..robots.arm import N_PER_SEGMENT, Arm, ArmConfig
@@ -124,9 +126,7 @@ def plot_workspace(
         f"h-PAM arm, {cfg.n_segments} segments: steady tip workspace, "
         f"{n_levels}^3 shared pressure triples in [0, {arm.p_kpa_max:g}] kPa"
     )
-    out_png = Path(out_png)
-    out_png.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out_png, dpi=120)
+    out_png = save_figure(fig, out_png, dpi=120)
     plt.close(fig)
     return {"u_kpa": u, "tips_m": tips, "path": out_png}
 

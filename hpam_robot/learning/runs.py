@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hpam_core.atomic import atomic_target, atomic_write, check_dir_target
+from hpam_core.atomic import atomic_write, check_dir_target, save_figure
 
 __all__ = ["CURVE_COLUMNS", "make_run_dir", "plot_curve", "smoothed", "write_csv", "write_json",
            "write_markdown_table"]
@@ -110,7 +110,6 @@ def plot_curve(path, episodes: Sequence[dict], *, title: str, baselines: dict | 
     axes[0].legend(fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    with atomic_target(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=100)
+    save_figure(fig, path, dpi=100)
     plt.close(fig)
     return True

@@ -1,3 +1,5 @@
+from pathlib import Path
+
 import pytest
 
 from hpam_core.atomic import atomic_write
@@ -47,7 +49,10 @@ def test_stale_temporaries_of_dead_writers_are_removed_by_the_next_write(tmp_pat
     # a pid that surely is gone: a child that has exited and been reaped
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
                           capture_output=True, text=True, check=True).stdout.strip()
-    stale = [tmp_path / f".t.npz.hpam{dead}.abc123.tmp", tmp_path / f".x.rrd.hpam{dead}.q_9.part"]
+    stale = [tmp_path / f".t.npz.hpam{dead}.abc123.tmp", tmp_path / f".x.rrd.hpam{dead}.q_9.part",
+             # a figure's and a policy's temporaries keep their target's suffix
+             tmp_path / f".fig10.png.hpam{dead}.k2j_x9aa.png",
+             tmp_path / f".policy.zip.hpam{dead}.zz8a1b2c.zip"]
     mine = tmp_path / f".t.npz.hpam{os.getpid()}.zzz.tmp"  # a live writer's: kept
     old = tmp_path / ".t.npz.hpam1.old.part"  # pid 1 lives, but a day old: stale
     user = tmp_path / ".notes.part"  # not ours: never touched
@@ -59,3 +64,42 @@ def test_stale_temporaries_of_dead_writers_are_removed_by_the_next_write(tmp_pat
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [mine.name, user.name, "t.npz"])
     assert clean_stale_temporaries(tmp_path / "missing") == []
+
+
+class _Figure:
+    """What save_figure needs of a matplotlib figure: savefig(path, **kw)."""
+
+    def __init__(self, fail: bool = False):
+        self.fail, self.calls = fail, []
+
+    def savefig(self, path, **kw):
+        self.calls.append((Path(path), kw))
+        Path(path).write_bytes(b"half a picture")
+        if self.fail:
+            raise KeyboardInterrupt  # Ctrl-C while matplotlib writes
+
+
+def test_save_figure_is_atomic_and_keeps_the_suffix(tmp_path):
+    from hpam_core.atomic import save_figure
+
+    target = tmp_path / "figs" / "fig10.png"
+    fig = _Figure()
+    assert save_figure(fig, target, dpi=150) == target
+    (tmp, kw), = fig.calls
+    assert tmp.parent == target.parent and tmp.suffix == ".png" and tmp != target
+    assert kw == {"dpi": 150} and target.read_bytes() == b"half a picture"
+    target.write_bytes(b"old")
+    with pytest.raises(KeyboardInterrupt):
+        save_figure(_Figure(fail=True), target)
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in target.parent.iterdir()] == ["fig10.png"]  # no temporary left
+
+
+def test_every_figure_of_the_package_is_saved_atomically():
+    """No module calls savefig on its target itself: each goes through save_figure."""
+    root = Path(__file__).resolve().parents[2]
+    direct = [f"{p.relative_to(root)}:{i}" for pkg in ("hpam_core", "hpam_robot")
+              for p in sorted((root / pkg).rglob("*.py"))
+              for i, line in enumerate(p.read_text().splitlines(), 1)
+              if ".savefig(" in line and p.name != "atomic.py"]
+    assert direct == []
