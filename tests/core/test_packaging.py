@@ -2,10 +2,12 @@
 every cache of the package follows one rule."""
 
 import os
+import re
 import shutil
 import subprocess
 import sys
 import tomllib
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -47,6 +49,22 @@ def test_shipped_tables_are_package_data():
     assert not any("tables" in k for k in cfg.get("data-files", {}))  # not under sys.prefix
 
 
+def test_license_type_hints_and_citation_ship():
+    """MIT as an SPDX expression (PEP 639; the table form ``{text = ...}`` makes setuptools warn,
+    unsupported from 2027-02), the LICENSE file it names, PEP 561 markers in both packages, and
+    the paper cited by its title."""
+    cfg = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    project = cfg["project"]
+    assert project["license"] == "MIT" and project["license-files"] == ["LICENSE"]
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+    assert "py.typed" in cfg["tool"]["setuptools"]["package-data"]["*"]
+    for pkg in ("hpam_core", "hpam_robot"):
+        assert (ROOT / pkg / "py.typed").is_file()
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert "*Hyperboloidal Pneumatic Artificial Muscle with Braided Straight Fibers*" in readme
+    assert "M. Watanabe, K. Tadakuma and S. Tadokoro" in readme
+
+
 CHILD = """
 import sys
 import hpam_core
@@ -74,9 +92,20 @@ def test_an_installed_wheel_finds_its_tables_without_rebuilding(how, tmp_path):
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
         ".git", ".venv", "build", "*.egg-info", "__pycache__", ".pytest_cache", "out", "*.so"))
     pip = [sys.executable, "-m", "pip", "-q"]
-    subprocess.run([*pip, "wheel", "--no-deps", "-w", str(tmp_path / "dist"), str(src)],
-                   check=True)
+    # -v: pip shows the build backend's own output, where setuptools prints its warnings
+    built = subprocess.run([sys.executable, "-m", "pip", "wheel", "-v", "--no-deps", "-w",
+                            str(tmp_path / "dist"), str(src)], capture_output=True, text=True,
+                           check=True)
+    # e.g. "BuildBackendWarning: `project.license` as a TOML table is deprecated"
+    warned = re.findall(r".*\b[A-Za-z]+Warning\b.*", built.stdout + built.stderr)
+    assert warned == []
     wheel = next((tmp_path / "dist").glob("hpam-*.whl"))
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+        metadata = z.read(next(n for n in names if n.endswith(".dist-info/METADATA"))).decode()
+    assert {"hpam_core/py.typed", "hpam_robot/py.typed"} <= names
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    assert "License-Expression: MIT" in metadata.splitlines()
     dest = tmp_path / "inst"
     # --ignore-installed: without it pip uninstalls the hpam of the running environment
     subprocess.run([*pip, "install", "--no-deps", "--ignore-installed", how, str(dest),
