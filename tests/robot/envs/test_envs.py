@@ -359,18 +359,22 @@ _NO_GL_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_a_failed_gl_start_raises_the_same_error_again_without_aborting():
+@pytest.mark.parametrize("mujoco_gl", [None, "osmesa", "glfw"])
+def test_a_failed_gl_start_raises_the_same_error_again_without_aborting(mujoco_gl):
     """Without MUJOCO_GL (and no display), the first render fails; a second attempt would
     abort the process (SIGABRT), so every later render, of this env or another, raises the
-    first error again."""
+    first error again. The same with a platform that cannot start here (osmesa without its
+    library, glfw without a display)."""
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "DISPLAY",
                                                           "PYOPENGL_PLATFORM")}
+    if mujoco_gl is not None:
+        env["MUJOCO_GL"] = mujoco_gl
     env["PYTHONPATH"] = str(ROOT)
     res = subprocess.run([sys.executable, "-c", _NO_GL_SCRIPT], env=env, capture_output=True,
                          text=True, timeout=120, check=False)
     assert res.returncode == 0, res.stderr[-2000:]
     if "RENDERED" in res.stdout:
-        pytest.skip("this machine renders without MUJOCO_GL")
+        pytest.skip(f"this machine renders with MUJOCO_GL={mujoco_gl}")
     assert "ERRORS 4" in res.stdout
 
 
