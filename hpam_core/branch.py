@@ -25,6 +25,7 @@ import numpy as np
 from .design import MuscleDesign
 from .energy import energy_terms
 from .solver import ConvergenceError, SolveResult, Status, solve
+from .solver.api import check_p_kpa
 
 # Smallest contraction the continuation probes: below it the fiber's bulge is ~1e-3 of a link and
 # the link residual tolerance (1e-9 L) no longer resolves the shape's extra length (~eps L).
@@ -242,6 +243,7 @@ def max_contraction(
     anyway, so :func:`hpam_core.sweep` checks F on its grid and falls back to
     :func:`rest_branch_max` when it finds F < 0; this function does not pay for them (a
     sweep's ``eps_max`` is the checked one)."""
+    p_kpa = check_p_kpa(p_kpa)
     f_rest = relaxed_objective(design, p_kpa)
     if x0 is not None:
         res = solve(design, p_kpa, method=method, options=options, x0=x0)

@@ -27,6 +27,10 @@ T_OVER_WAIST_MAX = 10.0
 
 
 def _check_finite(name: str, value: float) -> float:
+    # float("25") and float(True) work, but a string or a flag given as a length is a mistake
+    # (as fiber_bending="False" was): refused, not converted
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name} must be a real number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):

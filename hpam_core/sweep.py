@@ -17,8 +17,10 @@ import numpy as np
 from ._blas import single_thread_blas
 from .branch import extrapolate as _extrapolate
 from .branch import max_contraction, rest_branch_max, solve_fixed
-from .design import MuscleDesign
+from .design import MuscleDesign, _check_int
 from .solver import ConvergenceError, SolveResult, Status
+from .solver.api import check_p_kpa
+from .solver.options import options_dict
 
 __all__ = ["SweepResult", "default_fractions", "max_contraction", "sweep", "sweep_pressures"]
 
@@ -87,7 +89,10 @@ def sweep(
     every point.
     """
     t0 = time.perf_counter()
-    opts = {"eig": False, **(options or {})}
+    p_kpa = check_p_kpa(p_kpa)
+    opts = {"eig": False, **options_dict(options)}
+    if fractions is None:
+        n = _check_int("n", n, 1)
     fr = default_fractions(n) if fractions is None else np.asarray(fractions, dtype=float)
     if fr.ndim != 1 or fr.size == 0 or not np.all(np.isfinite(fr)):
         raise ValueError(f"fractions must be a non-empty 1-D finite array, got shape {fr.shape}")

@@ -42,7 +42,10 @@ from .slsqp import slsqp
 from .status import Status
 
 
-def _check_p(p_kpa) -> float:
+def check_p_kpa(p_kpa) -> float:
+    """One gauge pressure (kPa), finite and > 0, else ValueError naming ``p_kpa``."""
+    if isinstance(p_kpa, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"p_kpa must be a real number, got {p_kpa!r}")
     try:
         p = float(p_kpa)
     except (TypeError, ValueError):
@@ -230,7 +233,7 @@ def solve(
         raise ValueError(f"unknown method {method!r}; valid: {list(METHODS)}")
     if not isinstance(design, MuscleDesign):
         raise ValueError(f"design must be a MuscleDesign, got {type(design).__name__}")
-    p = _check_p(p_kpa)
+    p = check_p_kpa(p_kpa)
     opts = SolverOptions.from_dict(options, method)
     h = target_height(design, h_mm, eps, rest_ok=opts.fiber_compliance)
     if x0 is not None:

@@ -111,6 +111,16 @@ SLSQP_MAXITER = 10000
 SLSQP_BOUND_MARGIN = 1e-9  # rad: start azimuths moved this far inside the bounds (16)
 
 
+def options_dict(options) -> dict:
+    """``options`` as given (``{}`` for None) when a dict, else ValueError naming it: a string
+    or a list of pairs is not taken apart."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise ValueError(f"options must be a dict (or None), got {type(options).__name__}")
+    return options
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """The options of one solve, validated (see :func:`hpam_core.solve`)."""
@@ -156,11 +166,9 @@ class SolverOptions:
     @classmethod
     def from_dict(cls, options: dict | None, method: str) -> SolverOptions:
         """Defaults overridden by ``options``; unknown keys warn and are ignored."""
-        if options is not None and not isinstance(options, dict):
-            raise ValueError(f"options must be a dict (or None), got {type(options).__name__}")
         known = {f.name for f in fields(cls)}
         given = {}
-        for k, v in (options or {}).items():
+        for k, v in options_dict(options).items():
             if k not in known:
                 warnings.warn(f"unknown solver option {k!r} ignored", stacklevel=3)
                 continue

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from ..cachedir import cache_dir
 from ..design import MuscleDesign
+from ..solver.options import options_dict
 from .container import ForceTable
 from .interpolation import (
     DEFAULT_N_EPS,
@@ -58,7 +59,7 @@ def table_options(options: dict | None) -> dict:
     pipe radius (float, mm) when given, ``fiber_compliance: True`` when on; the defaults (no pipe,
     inextensible fibers) are dropped, so ``{}`` is the free, inextensible table. ValueError names
     an unknown key or a bad value."""
-    o = dict(options or {})
+    o = dict(options_dict(options))
     unknown = set(o) - set(TABLE_OPTIONS)
     if unknown:
         raise ValueError(f"unknown table options {sorted(unknown)}; valid: {list(TABLE_OPTIONS)} "

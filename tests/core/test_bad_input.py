@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from hpam_core import MuscleDesign, preset, solve
+from hpam_core import MuscleDesign, max_contraction, preset, solve, sweep
 from hpam_core.cli import main
 from hpam_core.table import ForceTable, get_table, table_filename
 
@@ -17,6 +17,9 @@ from hpam_core.table import ForceTable, get_table, table_filename
     ("n_joints", float("inf")), ("n_joints", None), ("n_joints", float("nan")),
     ("n_joints", "30"), ("n_joints", 2.5), ("n_joints", True),
     ("n_fibers", float("inf")), ("n_fibers", -1),
+    # a length given as a string or a flag is a mistake, not a number to convert
+    ("r_mm", "25"), ("r_mm", True), ("h_max_mm", b"50"), ("alpha_deg", "60"),
+    ("t_mm", np.True_), ("fiber_modulus_mpa", "29000"),
 ])
 def test_design_fields_of_the_wrong_kind_are_refused_by_name(field, value):
     with pytest.raises(ValueError, match=field):
@@ -45,11 +48,32 @@ def test_solve_names_the_bad_argument(kw, name):
         solve(preset("table1-a60").with_(n_joints=8), 50.0, **kw)
 
 
+@pytest.mark.parametrize("call, name", [
+    (lambda d: sweep(d, 50.0, n="4"), "^n must be an integer"),
+    (lambda d: sweep(d, 50.0, n=float("inf")), "^n must be an integer"),
+    (lambda d: sweep(d, 50.0, n=0), "^n must be an integer"),
+    (lambda d: sweep(d, "50", n=4), "^p_kpa must be a real number"),
+    (lambda d: sweep(d, float("nan"), n=4), "^p_kpa must be finite"),
+    (lambda d: sweep(d, 50.0, n=4, options="tol=1e-9"), "^options must be a dict"),
+    (lambda d: max_contraction(d, "x"), "^p_kpa must be a real number"),
+    (lambda d: solve(d, "50"), "^p_kpa must be a real number"),
+    (lambda d: get_table(d, options="fiber_compliance"), "^options must be a dict"),
+])
+def test_sweeps_and_tables_name_the_bad_argument(call, name):
+    """What solve names, the sweep, the maximum contraction and the table cache name too, before
+    any solve (not a TypeError from inside it)."""
+    with pytest.raises(ValueError, match=name):
+        call(preset("table1-a60").with_(n_joints=8))
+
+
 def test_numpy_scalars_are_still_accepted():
     d = preset("table1-a60").with_(n_joints=8)
     r = solve(d, 50.0, eps=np.float64(0.1), options={"maxiter": np.int64(100), "eig": np.True_})
     assert r.success and r.tangent_max_eig is not None
     assert r.eps == pytest.approx(0.1)
+    assert MuscleDesign(r_mm=np.float32(25.0), n_joints=np.int64(30)).r_mm == 25.0
+    s = sweep(d, np.float64(50.0), n=np.int64(3))
+    assert s.eps.shape == (3,)
 
 
 def test_empty_lookups_name_the_empty_argument():
