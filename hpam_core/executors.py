@@ -5,7 +5,9 @@ and the design maps, with three engines behind it.
 - ``"process"``: a local ``ProcessPoolExecutor`` (:func:`hpam_core.pool.worker_pool`: its
   workers ignore Ctrl-C and die with their parent).
 - ``"dask"``: ``dask.distributed`` (the optional extra ``pip install 'hpam[dask]'``): a
-  ``LocalCluster`` of single-threaded worker processes on this machine, or a running cluster
+  ``LocalCluster`` of single-threaded worker processes on this machine (started with Ctrl-C
+  ignored, which they inherit, so Ctrl-C stops this process alone and it shuts the cluster down;
+  Dask's nannies end them when this process dies), or a running cluster
   given by its scheduler address (``tcp://host:8786``). Tasks go through the client's
   ``concurrent.futures`` adapter (``Client.get_executor``), so callers see a plain Executor.
 - ``"auto"`` (default): a scheduler address if one is given, else a Dask LocalCluster when Dask
@@ -19,6 +21,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import threading
 from collections.abc import Iterator
 from concurrent.futures import Executor, Future
 
@@ -75,6 +79,24 @@ def resolve_engine(engine: str = "auto", scheduler: str | None = None) -> str:
 
 
 @contextlib.contextmanager
+def _children_ignore_sigint() -> Iterator[None]:
+    """Processes started inside inherit SIGINT ignored (an ignored signal stays ignored across
+    fork and exec, and Python installs no KeyboardInterrupt handler for it). A terminal's Ctrl-C
+    goes to the whole process group: without this every Dask nanny and worker prints its own
+    KeyboardInterrupt traceback (about 60 lines for 2 workers) before the one-line message. This
+    process ignores Ctrl-C only while the cluster starts (signals are set from the main thread
+    only; elsewhere nothing changes)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextlib.contextmanager
 def open_executor(
     engine: str = "auto", *, workers: int | None = None, scheduler: str | None = None
 ) -> Iterator[Executor]:
@@ -104,9 +126,11 @@ def open_executor(
                 client = stack.enter_context(Client(scheduler, timeout="20s"))
                 n = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
             else:  # scheduler and its HTTP endpoint on loopback, random ports
-                cluster = stack.enter_context(LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0", silence_logs=40))
+                with _children_ignore_sigint():
+                    cluster = LocalCluster(
+                        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address="127.0.0.1:0", silence_logs=40)
+                stack.enter_context(cluster)
                 client = stack.enter_context(Client(cluster))
             ex = client.get_executor(pure=False)
             ex.client = client  # for callers that want the cluster (e.g. its workers' pids)

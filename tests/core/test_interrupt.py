@@ -1,4 +1,5 @@
-"""An interrupted ``hpam table build`` (Ctrl-C, kill -9) leaves no process and no file behind."""
+"""An interrupted ``hpam table build`` or ``hpam map build`` (Ctrl-C, kill -9) leaves no process
+and no file behind, and Ctrl-C prints one line."""
 
 import os
 import signal
@@ -38,13 +39,13 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def start_build(cwd: Path) -> subprocess.Popen:
+def start_build(cwd: Path, argv: list[str] = BUILD, env: dict | None = None) -> subprocess.Popen:
     """Start the build in its own process group (as a shell does) and return once its two
     workers run."""
     # SIGINT back to its default in the child: a test run started in the background by a
     # non-interactive shell inherits SIGINT ignored, and Python then installs no Ctrl-C handler
-    p = subprocess.Popen([sys.executable, *BUILD], cwd=cwd, start_new_session=True,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    p = subprocess.Popen([sys.executable, *argv], cwd=cwd, start_new_session=True,
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                          preexec_fn=_default_sigint)  # noqa: PLW1509 (one signal call)
     deadline = time.monotonic() + 60
     while len(live_members(p.pid)) < 3:  # the parent and its 2 workers
@@ -82,3 +83,24 @@ def test_kill_9_of_the_build_takes_its_workers_with_it(tmp_path):
         os.kill(pid, signal.SIGKILL)
     assert left == []
     assert list(tmp_path.iterdir()) == []
+
+
+def test_ctrl_c_of_a_dask_map_build_is_one_line(tmp_path):
+    """The default engine of ``hpam map build`` is a Dask LocalCluster: its nannies and workers
+    share the terminal's process group, so without care each prints a KeyboardInterrupt
+    traceback (about 60 lines) before the parent's one line."""
+    pytest.importorskip("distributed")
+    argv = ["-m", "hpam_core", "map", "build", "--engine", "dask", "--workers", "2",
+            "--no-progress", "--h-over-r", "1:5:20", "--alpha-deg", "0:150:20", "--out",
+            "m.parquet"]  # 400 designs: far too many to finish in the test
+    env = {**os.environ, "HPAM_CACHE_DIR": str(tmp_path / "cache")}
+    work = tmp_path / "work"
+    work.mkdir()
+    p = start_build(work, argv, env)
+    time.sleep(3.0)  # the cluster up and solving
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err[-2000:]
+    assert err.strip() == "hpam map build: interrupted"
+    assert wait_until_gone(p.pid, 10.0) == []
+    assert list(work.iterdir()) == []
