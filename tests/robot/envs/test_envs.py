@@ -255,9 +255,9 @@ def test_bad_arguments_raise_value_error_naming_them(env_id, kwargs, name):
         env_cls(**kwargs)  # not gym.make: it wraps render_mode="human" instead of passing it
 
 
-@pytest.mark.parametrize("env_id", [WORM, ARM])
+@pytest.mark.parametrize("env_id", sorted(ENV_IDS))
 def test_unknown_reset_options_raise_value_error(env_id):
-    env = gym.make(env_id, **SMALL[env_id])
+    env = gym.make(env_id, **SMALL[WORM if "Worm" in env_id else ARM])
     with pytest.raises(ValueError, match="reset options: unknown keys \\['bogus'\\]"):
         env.reset(seed=0, options={"bogus": 1})
     obs, _ = env.reset(seed=0, options={})  # none given: fine

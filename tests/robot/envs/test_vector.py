@@ -48,9 +48,27 @@ def test_native_vector_env_is_a_loop_over_single_envs(env_id, threads):
 
 
 def test_the_registered_time_limit_applies():
+    """Without max_episode_steps, make_vec's native env truncates at the registered count (as
+    gymnasium.make's TimeLimit does), not earlier, not never."""
     vec = gymnasium.make_vec("hpam/Arm-v0", num_envs=2, vectorization_mode="vector_entry_point",
+                             n_segments=1, frame_skip=1)
+    n = gymnasium.spec("hpam/Arm-v0").max_episode_steps
+    assert vec.max_episode_steps == n
+    vec.reset(seed=0)
+    a = -np.ones(vec.action_space.shape, np.float32)
+    truncs = [vec.step(a)[3].copy() for _ in range(n)]
+    assert not np.any(truncs[:-1]) and np.all(truncs[-1])
+    vec.close()
+
+
+@pytest.mark.parametrize("env_id", ["hpam/Worm-v0", "hpam/Arm-v1"])
+def test_native_vector_envs_reject_unknown_reset_options(env_id):
+    vec = gymnasium.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point",
                              n_segments=2)
-    assert vec.max_episode_steps == gymnasium.spec("hpam/Arm-v0").max_episode_steps
+    for options in ({"bogus": 1}, {"reset_mask": np.array([True, False]), "bogus": 1}):
+        with pytest.raises(ValueError, match="unknown keys \\['bogus'\\]"):
+            vec.reset(seed=0, options=options)
+    vec.close()
 
 
 def test_partial_reset_and_bad_arguments():
