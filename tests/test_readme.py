@@ -141,7 +141,7 @@ def test_readme_solve_lines_run(line, capsys):
 @pytest.mark.slow
 def test_every_readme_cli_line_runs_in_order(tmp_path):
     """As a user would: each line in turn in one directory (a later line reads what an earlier
-    one wrote), with an empty cache; every one exits 0 (about 2-3 min on 2 cores)."""
+    one wrote), with an empty cache; every one exits 0 (about 1 min on 2 cores at load 2.5)."""
     env = {**os.environ, "HPAM_CACHE_DIR": str(tmp_path / "cache"), "MPLBACKEND": "Agg"}
     for line in CLI_LINES:
         r = subprocess.run([sys.executable, "-m", "hpam_core", *shlex.split(line)[1:]],

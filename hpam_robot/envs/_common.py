@@ -10,6 +10,7 @@ process to need a table that is not shipped builds it.
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Mapping
 
@@ -155,9 +156,12 @@ class OffscreenRenderer:
                 try:
                     self._renderer = mujoco.Renderer(self.model, self.height, self.width)
                 except Exception as exc:  # no GL context: say how to get one
+                    gl = os.environ.get("MUJOCO_GL")
+                    tried = f" with MUJOCO_GL={gl}" if gl else " (MUJOCO_GL unset)"
                     _GL_FAILURE.append(
-                        f"cannot create a MuJoCo offscreen renderer ({exc}); on a headless "
-                        f"machine set MUJOCO_GL=egl (or osmesa) before mujoco is first imported")
+                        f"cannot create a MuJoCo offscreen renderer{tried} ({exc}); on a headless "
+                        f"machine set MUJOCO_GL=egl (or osmesa, with its library installed) "
+                        f"before mujoco is first imported")
                     raise RuntimeError(_GL_FAILURE[0]) from exc
             cam = mujoco.MjvCamera()
             cam.type = mujoco.mjtCamera.mjCAMERA_FREE

@@ -340,6 +340,7 @@ def test_render_rgb_array():
 
 
 _NO_GL_SCRIPT = textwrap.dedent("""
+    import os
     import gymnasium as gym
     import hpam_robot
     errors = []
@@ -355,6 +356,8 @@ _NO_GL_SCRIPT = textwrap.dedent("""
                 print("RENDERED")  # a GL platform after all: nothing to check
         env.close()
     assert len(set(errors)) <= 1 and (not errors or "MUJOCO_GL=egl" in errors[0]), errors
+    gl = os.environ.get("MUJOCO_GL")
+    assert not errors or (f"with MUJOCO_GL={gl}" if gl else "(MUJOCO_GL unset)") in errors[0]
     print("ERRORS", len(errors))
 """)
 
