@@ -25,12 +25,24 @@ free-height solve from the nested start runs 200 iterations of dense-eigen (inde
 ~0.16 s each at N = 500, before the branch walk finds the maximum in ~4 s.
 
     python benchmarks/bench_robustness.py [--quick] [--points 8] [--seed 0]
+    python benchmarks/bench_robustness.py --cases slow --save after.json --compare before.json
+
+``--cases``: ``grid`` (the above, default), ``slow`` (the slowest cases of the full grid: its
+N = 500 sample and the slowest N = 30 case), ``sample`` (the N = 100 cases and every eighth
+N = 30 case), ``table1`` (the three Table 1 designs at 5-100 kPa and N = 30-500, the
+reference of the default results); ``--max-n`` drops the cases of more joints. ``--save FILE`` writes each case's
+eps_max, forces and CPU time (JSON); ``--compare FILE`` (repeatable: the files are merged)
+prints, per case, the CPU time of that earlier run beside this one and the largest change of F
+and eps_max: the before/after table of a solver change (run the earlier code with the same
+script, e.g. ``PYTHONPATH=<old checkout> python benchmarks/...``).
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
+import os
 import time
 
 import numpy as np
@@ -47,12 +59,19 @@ N_MAIN = 30
 N_SPARSE = {3: 24, 4: 24, 10: 24, 100: 12, 500: 4}  # joint count: cases drawn from the grid
 
 
-def run_case(x, a, t, p, bend, n, points):
-    """One sweep; a dict with ok, why, seconds, iterations, eps_max, status and the worst
-    tangent eigenvalue (negative: strict maximum)."""
+def run_case(x, a, t, p, bend, n, points, r_mm=R_MM):
+    """One sweep; a dict with ok, why, seconds (wall), cpu (process CPU seconds), iterations,
+    eps_max, forces F (N), status and the worst tangent eigenvalue (negative: strict
+    maximum)."""
+    c0 = time.process_time()
+    out = _run_case(x, a, t, p, bend, n, points, r_mm)
+    return dict(out, cpu=time.process_time() - c0)
+
+
+def _run_case(x, a, t, p, bend, n, points, r_mm):
     t0 = time.perf_counter()
     try:
-        d = MuscleDesign(r_mm=R_MM, h_max_mm=x * R_MM, alpha_deg=a, t_mm=t, n_joints=n,
+        d = MuscleDesign(r_mm=r_mm, h_max_mm=x * r_mm, alpha_deg=a, t_mm=t, n_joints=n,
                          fiber_bending=bend)
     except ValueError as exc:
         return {"ok": True, "refused": True, "why": str(exc)[:80], "sec": 0.0}
@@ -62,7 +81,8 @@ def run_case(x, a, t, p, bend, n, points):
         return {"ok": False, "why": str(exc)[:140], "sec": time.perf_counter() - t0}
     sec = time.perf_counter() - t0
     m = s.max_result
-    out = {"sec": sec, "its": s.total_iterations, "eps_max": s.eps_max, "status": m.status}
+    out = {"sec": sec, "its": s.total_iterations, "eps_max": s.eps_max, "status": m.status,
+           "F": s.force_n.tolist()}
     if m.status == Status.NO_CONTRACTION:
         return dict(out, ok=bool(np.all(s.force_n == 0.0)), why="no contraction", eig=np.nan)
     vals = np.concatenate([s.force_n, s.r_max_mm, s.volume_mm3, s.eps])
@@ -76,16 +96,80 @@ def run_case(x, a, t, p, bend, n, points):
     return dict(out, ok=True, eig=eig)
 
 
-def cases(quick: bool, seed: int):
+# the slowest case of the full grid's N = 30 part (43 s wall at load 7-9); --cases slow adds it
+# to the grid's N = 500 sample
+SLOW_N30 = (0.2, 179.0, 0.0, 1e-6, False, 30)
+# --cases table1: the Table 1 designs (r = 25, h_max = 50 mm, t = 1 mm, alpha 60/90/120 deg,
+# bending on: hpam_core.preset) at these pressures and joint counts (a case carries r_mm last)
+TABLE1_P_KPA = (5.0, 20.0, 50.0, 100.0)
+TABLE1_N = (30, 100, 241, 500)
+
+
+def cases(quick: bool, seed: int, which: str = "grid"):
+    """The cases (h/r, alpha, t, p, bending, N) of ``which``: grid, slow or sample (see the
+    module docstring); slow and sample are subsets of the full grid of ``seed``."""
     grid = list(itertools.product(H_OVER_R, ALPHAS, THICK, PRESSURES, BENDING))
     rng = np.random.default_rng(seed)
-    if quick:
+    if quick and which == "grid":
         grid = [grid[i] for i in rng.choice(len(grid), 40, replace=False)]
     out = [(*g, N_MAIN) for g in grid]
     for n, k in N_SPARSE.items():
-        k = max(1, k // 4) if quick else k
+        k = max(1, k // 4) if quick and which == "grid" else k
         out += [(*grid[i], n) for i in rng.choice(len(grid), k, replace=False)]
+    if which == "slow":
+        return [c for c in out if c[5] == 500] + [SLOW_N30]
+    if which == "table1":
+        return [(2.0, a, 1.0, p, True, n, 25.0) for a in (60.0, 90.0, 120.0)
+                for p in TABLE1_P_KPA for n in TABLE1_N]
+    if which == "sample":
+        return [c for c in out if c[5] == 100] + out[: len(grid)][::8]
     return out
+
+
+def _key(c) -> str:
+    k = "h/r={:g} alpha={:g} t={:g} p={:g} bend={} N={}".format(*c[:6])
+    return k if len(c) == 6 else f"{k} r={c[6]:g}"
+
+
+def save(path: str, rows) -> None:
+    """Each case's outcome as JSON, written to a temp file and renamed."""
+    data = {_key(c): {k: (int(v) if k == "status" else v) for k, v in r.items()
+                      if k in ("ok", "refused", "why", "sec", "cpu", "its", "eps_max", "status",
+                               "F")} for c, r in rows}
+    tmp = f"{path}.tmp{os.getpid()}"
+    with open(tmp, "w") as fh:
+        json.dump(data, fh, indent=1)
+    os.replace(tmp, path)
+
+
+def compare(paths: list[str], rows) -> None:
+    """The before/after table: CPU seconds of the runs saved in ``paths`` and of this one, and
+    the largest |dF| (N) and |d eps_max| between them, per case (refused designs and cases
+    the files lack left out)."""
+    before = {}
+    for path in paths:
+        with open(path) as fh:
+            before.update(json.load(fh))
+    print(f"\nagainst {', '.join(paths)}:")
+    print(f"{'case':<48} {'CPU s before':>12} {'after':>8} {'max |dF| N':>11} "
+          f"{'|d eps_max|':>11}")
+    worst_f = worst_e = 0.0
+    cb = ca = 0.0
+    for c, r in rows:
+        b = before.get(_key(c))
+        if b is None or r.get("refused"):
+            continue
+        if not (b["ok"] and r["ok"]):
+            print(f"{_key(c):<48} {b['cpu']:>12.2f} {r['cpu']:>8.2f} "
+                  f"{'before ' + ('ok' if b['ok'] else 'FAILED') + ', after ' + ('ok' if r['ok'] else 'FAILED'):>23}")
+            continue
+        dF = float(np.max(np.abs(np.subtract(b["F"], r["F"])))) if "F" in b and "F" in r \
+            else 0.0
+        de = abs(b.get("eps_max", 0.0) - r.get("eps_max", 0.0))
+        worst_f, worst_e = max(worst_f, dF), max(worst_e, de)
+        cb, ca = cb + b["cpu"], ca + r["cpu"]
+        print(f"{_key(c):<48} {b['cpu']:>12.2f} {r['cpu']:>8.2f} {dF:>11.2e} {de:>11.2e}")
+    print(f"{'all':<48} {cb:>12.2f} {ca:>8.2f} {worst_f:>11.2e} {worst_e:>11.2e}")
 
 
 def main(argv=None) -> int:
@@ -94,21 +178,28 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="40 grid cases and a few per N")
     ap.add_argument("--seed", type=int, default=0, help="seed of the sparse N sample")
     ap.add_argument("--verbose", action="store_true", help="one line per case as it finishes")
+    ap.add_argument("--cases", choices=("grid", "slow", "sample", "table1"), default="grid",
+                    help="the wide grid, its slowest cases, a sample, or the Table 1 designs "
+                         "(module docstring)")
+    ap.add_argument("--save", help="write each case's outcome to this JSON file")
+    ap.add_argument("--compare", action="append",
+                    help="a --save file of an earlier run: before/after table (repeatable)")
+    ap.add_argument("--max-n", type=int, default=None, help="only cases of at most this N")
     args = ap.parse_args(argv)
-    todo = cases(args.quick, args.seed)
+    todo = cases(args.quick, args.seed, args.cases)
+    if args.max_n is not None:
+        todo = [c for c in todo if c[5] <= args.max_n]
     rows = []
     t0 = time.perf_counter()
     c0 = time.process_time()
     for c in todo:
-        r = run_case(*c, args.points)
+        r = run_case(*c[:6], args.points, *c[6:])
         rows.append((c, r))
         if not r["ok"]:
-            print(f"FAIL h/r={c[0]} alpha={c[1]} t={c[2]} p={c[3]:g} bend={c[4]} N={c[5]}: "
-                  f"{r['why']}", flush=True)
+            print(f"FAIL {_key(c)}: {r['why']}", flush=True)
         elif args.verbose:
-            print(f"ok h/r={c[0]} alpha={c[1]} t={c[2]} p={c[3]:g} bend={c[4]} N={c[5]}: "
-                  f"{1e3 * r['sec']:.0f} ms, eps_max {r.get('eps_max', float('nan')):.4g}",
-                  flush=True)
+            print(f"ok {_key(c)}: {1e3 * r['sec']:.0f} ms ({r['cpu']:.2f} s CPU), eps_max "
+                  f"{r.get('eps_max', float('nan')):.4g}", flush=True)
     wall = time.perf_counter() - t0
     cpu = time.process_time() - c0
     fails = [c for c, r in rows if not r["ok"]]
@@ -117,8 +208,9 @@ def main(argv=None) -> int:
     solved = [r for c, r in rows if r["ok"] and not r.get("refused")
               and r.get("status") != Status.NO_CONTRACTION]
     eigs = np.array([r["eig"] for r in solved])
-    print(f"\n{len(todo)} cases x {args.points} heights (N = {N_MAIN} grid + N in "
-          f"{sorted(N_SPARSE)} sampled), {wall:.1f} s wall, {cpu:.1f} s CPU")
+    print(f"\n{len(todo)} cases ({args.cases}) x {args.points} heights (N = {N_MAIN} grid + N in "
+          f"{sorted(N_SPARSE)} sampled), {wall:.1f} s wall, {cpu:.1f} s CPU, load average "
+          f"{os.getloadavg()[0]:.1f} at the end")
     print(f"failures: {len(fails)} / {len(todo)}; refused designs: {len(refused)}; "
           f"no measurable contraction (status NO_CONTRACTION, eps_max = 0, F = 0): {len(none)}")
     print(f"second-order sufficiency at every returned point of the {len(solved)} contracting "
@@ -141,10 +233,15 @@ def main(argv=None) -> int:
     slow = sorted(rows, key=lambda cr: -cr[1]["sec"])[:8]
     print("slowest cases:")
     print(f"{'h/r':>5} {'alpha':>6} {'t_mm':>5} {'p_kpa':>7} {'bend':>5} {'N':>4} "
-          f"{'sweep_ms':>9} {'iters':>6} {'eps_max':>9}")
+          f"{'sweep_ms':>9} {'cpu_s':>7} {'iters':>6} {'eps_max':>9}")
     for c, r in slow:
         print(f"{c[0]:>5g} {c[1]:>6g} {c[2]:>5g} {c[3]:>7g} {c[4]!s:>5} {c[5]:>4} "
-              f"{1e3 * r['sec']:>9.1f} {r.get('its', -1):>6} {r.get('eps_max', np.nan):>9.5f}")
+              f"{1e3 * r['sec']:>9.1f} {r['cpu']:>7.2f} {r.get('its', -1):>6} "
+              f"{r.get('eps_max', np.nan):>9.5f}")
+    if args.save:
+        save(args.save, rows)
+    if args.compare:
+        compare(args.compare, rows)
     return 1 if fails else 0
 
 
