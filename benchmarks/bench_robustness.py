@@ -18,11 +18,19 @@ this grid, alpha = 179 deg with t >= 1 mm (its waist is 0.087 mm); in the contin
 alpha in [0, 180), t / r in [0, 1] the refused region is 3.2 %. Prints the counts (target: 0
 failures), the slowest cases and the run time.
 
-Measured (full grid, load average 7-9 on 2 cores): 0 failures of 472 (78 refused, 69 no
-contraction), second-order sufficiency at every returned point (worst tangent eigenvalue
--1.5e-10), 514 s CPU, 2177 s wall. The four N = 500 cases take most of it: their first
-free-height solve from the nested start runs 200 iterations of dense-eigen (indefinite) steps,
-~0.16 s each at N = 500, before the branch walk finds the maximum in ~4 s.
+Measured (full grid, load average 2.0-2.3 on 2 cores, all runs at nice 19): 0 failures of 472
+(78 refused, 69 no contraction), second-order sufficiency at every returned point (worst
+tangent eigenvalue -1.46e-10), 140 s CPU (148 s wall). Before the banded shifted step and the
+warm-start cap (options.BANDED_INDEFINITE_MIN_N, branch.WARM_MAXITER) the same grid took 488 s
+CPU, 379 s of it in its three N = 500 cases (200-iteration runs of dense indefinite steps,
+0.16-0.5 s each). ``--cases slow --compare``, CPU s before -> after (max |dF|):
+h/r 30, alpha 0, t 1, 10 kPa, no bending 41.0 -> 5.1 (0); h/r 5, alpha 0, t 1, 0.1 kPa 181.5 ->
+6.6 (2.3e-3 N: the old branch walk lost the branch at eps 3.8e-3, a failed solve, and took an
+unbracketed free-height maximum; the new one brackets F's sign change and finds a maximum with f
+higher by 1e-5 N mm); h/r 1, alpha 120, t 10, 1e-6 kPa 156.2 -> 1.5 (0, no contraction). The
+other changed cases of the grid (all at N = 100) move by <= 4.2e-10 N; N < 62 is unchanged by
+construction. ``--cases table1``: 222 -> 41 s CPU, max |dF| 1.25e-10 N (alpha 120 at 5 kPa,
+N = 500: 179 -> 3.2 s).
 
     python benchmarks/bench_robustness.py [--quick] [--points 8] [--seed 0]
     python benchmarks/bench_robustness.py --cases slow --save after.json --compare before.json
@@ -30,11 +38,11 @@ free-height solve from the nested start runs 200 iterations of dense-eigen (inde
 ``--cases``: ``grid`` (the above, default), ``slow`` (the slowest cases of the full grid: its
 N = 500 sample and the slowest N = 30 case), ``sample`` (the N = 100 cases and every eighth
 N = 30 case), ``table1`` (the three Table 1 designs at 5-100 kPa and N = 30-500, the
-reference of the default results); ``--max-n`` drops the cases of more joints. ``--save FILE`` writes each case's
-eps_max, forces and CPU time (JSON); ``--compare FILE`` (repeatable: the files are merged)
-prints, per case, the CPU time of that earlier run beside this one and the largest change of F
-and eps_max: the before/after table of a solver change (run the earlier code with the same
-script, e.g. ``PYTHONPATH=<old checkout> python benchmarks/...``).
+reference of the default results); ``--max-n`` drops the cases of more joints. ``--save FILE``
+writes each case's eps_max, forces and CPU time (JSON); ``--compare FILE`` (repeatable: the
+files are merged) prints, per case, the CPU time of that earlier run beside this one and the
+largest change of F and eps_max: the before/after table of a solver change (run the earlier
+code with the same script, e.g. ``PYTHONPATH=<old checkout> python benchmarks/...``).
 """
 
 from __future__ import annotations

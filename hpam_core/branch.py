@@ -26,6 +26,7 @@ from .design import MuscleDesign
 from .energy import energy_terms
 from .solver import ConvergenceError, SolveResult, Status, solve
 from .solver.api import check_p_kpa
+from .solver.options import BANDED_INDEFINITE_MIN_N, DEFAULT_OPTIONS
 
 # Smallest contraction the continuation probes: below it the fiber's bulge is ~1e-3 of a link and
 # the link residual tolerance (1e-9 L) no longer resolves the shape's extra length (~eps L).
@@ -44,6 +45,14 @@ P_CONTINUATION_STEP = 10.0
 P_CONTINUATION_MAX_KPA = 1e5
 P_CONTINUATION_HALVINGS = 6
 BISECTIONS = 30
+# A warm start extrapolated from converged neighbours is O(step^k) from its answer, where Newton
+# converges in a few iterations (4-6 on the Table 1 designs at N = 10-500, bench_scaling). One
+# that needs dozens of indefinite steps was not in that answer's basin: what it reaches is a
+# jump to another branch, not the continuation (Table 1 alpha = 120 at 5 kPa, N = 500: 188
+# shifted steps to a maximum with f 2 % below the branch's, which the nested cold start finds
+# in 13). On long chains (BANDED_INDEFINITE_MIN_N joints or more) such a warm solve stops after
+# WARM_MAXITER iterations and the cold (nested) start is tried, as for a failed one.
+WARM_MAXITER = 30
 # The free-height maximum found from the last F > 0 point is accepted down to this fraction of
 # its eps: with fiber bending on long chains, branches of nearly equal f cross densely near rest
 # (F along the traced branch jumps by more than its own size, e.g. h/r = 30, alpha = 120, t = 1
@@ -80,14 +89,26 @@ def extrapolate(prev: list[tuple[float, np.ndarray]], h: float, h_max: float) ->
     return out
 
 
+def warm_options(design: MuscleDesign, options: dict | None, method: str) -> dict | None:
+    """The options of a warm-started solve: at most WARM_MAXITER Newton iterations on chains
+    that take the banded shifted step (BANDED_INDEFINITE_MIN_N joints or more); ``options``
+    unchanged otherwise."""
+    if method != "newton" or design.n_joints < BANDED_INDEFINITE_MIN_N:
+        return options
+    given = options or {}
+    return {**given, "maxiter": min(given.get("maxiter", DEFAULT_OPTIONS["maxiter"]),
+                                    WARM_MAXITER)}
+
+
 def solve_fixed(design: MuscleDesign, p_kpa: float, h_mm: float, x0: np.ndarray | None, *,
                 method: str = "newton", options: dict | None = None,
                 by_pressure: bool = True) -> SolveResult:
-    """A fixed-height solve that tries harder before it fails: from ``x0``, then cold, then by
-    pressure continuation (:func:`solve_by_pressure`). Returns the last attempt (check
-    ``success``)."""
+    """A fixed-height solve that tries harder before it fails: from ``x0`` (with at most
+    WARM_MAXITER iterations on long chains, :func:`warm_options`), then cold, then by pressure
+    continuation (:func:`solve_by_pressure`). Returns the last attempt (check ``success``)."""
     if x0 is not None:
-        res = solve(design, p_kpa, h_mm, method=method, x0=x0, options=options)
+        res = solve(design, p_kpa, h_mm, method=method, x0=x0,
+                    options=warm_options(design, options, method))
         if res.success:
             return res
     res = solve(design, p_kpa, h_mm, method=method, options=options)

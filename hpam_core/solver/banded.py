@@ -22,13 +22,22 @@ in :mod:`.pattern`, below :mod:`.problem` which caches it; re-exported here);
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.linalg.lapack import dpbtrf
 
 from .kkt import FirstOrder
-from .options import CERTIFICATE_RHOS
+from .options import (
+    CERTIFICATE_RHOS,
+    SHIFT_FACTOR,
+    SHIFT_GROWTH,
+    SHIFT_MAX_TRIALS,
+    SHIFT_RATIO,
+    SHIFT_START,
+    STEP_CAP_L,
+)
 from .pattern import KKTPattern, kkt_pattern
 
 __all__ = [
@@ -38,6 +47,7 @@ __all__ = [
     "SparseRows",
     "SymBand",
     "band_cholesky",
+    "definite_shift",
     "dense",
     "kkt_pattern",
     "tangent_max_eig_banded",
@@ -180,6 +190,69 @@ class BandedLinalg:
         pat = prob.pattern()
         s, _ = pat.solve(fo.jjt_factor, np.zeros(pat.n), ct)
         return s
+
+    def shifted_step(self, prob, W: SymBand, fo, Gx: np.ndarray, trust: float):
+        """The step (n,) where W is indefinite on null(J), in O(N) work: the Newton-KKT step of
+        W + tau I (a modified Newton step with inertia correction, Nocedal & Wright, Numerical
+        Optimization, Alg. 3.3 and sec. 19.3), with tau = SHIFT_FACTOR tau_c and tau_c the
+        smallest shift that makes W + tau I positive definite on null(J)
+        (:func:`definite_shift`). The most negative tangent curvature -tau_c is thereby flipped
+        to about +tau_c, as the dense step flips it, and every mode moves uphill in f. Its
+        tangent part is capped, as the dense step's modes are, to trust * STEP_CAP_L links on
+        its largest coordinate. None if a factor fails."""
+        found = definite_shift(prob, W, fo.J.vals)
+        if found is None:
+            return None
+        tau, base, rho = found
+        H = base.copy()
+        H[0] += SHIFT_FACTOR * tau
+        pat = prob.pattern()
+        fac = pat.factor_newton(fo.J.vals, H)
+        if fac is None:
+            return None
+        # the augmented system (H + rho J^T J) d + J^T l = -grad g - rho J^T c, J d = -c has
+        # the solution of [[W + SHIFT_FACTOR tau I, J^T], [J, 0]] (J d + c = 0 cancels rho)
+        d, _ = pat.solve(fac, -(Gx + rho * fo.J.tdot(fo.c)), -fo.c)
+        dn = -self.correction(prob, fo, fo.c)  # the minimum-norm step onto the constraints
+        dt = d - dn  # tangent: J dt = 0
+        peak = np.max(np.abs(dt), initial=0.0)
+        cap = trust * STEP_CAP_L * prob.L
+        if peak > cap:
+            dt *= cap / peak
+        return dn + dt
+
+
+def definite_shift(prob, W: SymBand, jvals: np.ndarray):
+    """(tau, W + rho J^T J band, rho): tau (N/mm) within a factor SHIFT_RATIO above the smallest
+    shift tau_c with W + tau_c I positive semi-definite on null(J), i.e. -lambda_min of the
+    reduced Hessian Z^T W Z when that is negative (SHIFT_START max |diag W| when W is already
+    definite there). Each trial is a band Cholesky of W + tau I + rho J^T J with rho the
+    largest certificate weight (Finsler's lemma); O(N) work each, about 10 trials. None if no
+    shift up to SHIFT_MAX_TRIALS growths works."""
+    pat = prob.pattern()
+    scale = max(np.max(np.abs(W.ab[0])), 1e-300)
+    rho = CERTIFICATE_RHOS[-1] * scale
+    base = W.ab + rho * pat.jtj_band(jvals)
+
+    def definite(tau):
+        H = base.copy()
+        H[0] += tau
+        return band_cholesky(H) is not None
+
+    lo, hi = 0.0, SHIFT_START * scale
+    for _ in range(SHIFT_MAX_TRIALS):
+        if definite(hi):
+            break
+        lo, hi = hi, hi * SHIFT_GROWTH
+    else:
+        return None
+    while lo > 0.0 and hi > SHIFT_RATIO * lo:  # bisection in log tau
+        mid = math.sqrt(lo * hi)
+        if definite(mid):
+            hi = mid
+        else:
+            lo = mid
+    return hi, base, rho
 
 
 def tangent_max_eig_banded(prob, W: SymBand, jvals: np.ndarray) -> float | None:

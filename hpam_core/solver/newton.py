@@ -6,7 +6,10 @@ Every iteration measures the KKT conditions at the current point (:mod:`.kkt`) a
    factor of W + rho J^T J), takes the Newton-KKT step of the augmented system
    (W + rho J^T J) d + J^T l = -grad g - rho J^T c,  J d = -c;
 2. otherwise eigen-decomposes the reduced Hessian Z^T W Z, flips its negative curvature (so the
-   iteration climbs to a maximum of f and steps off saddles) and caps each mode's step;
+   iteration climbs to a maximum of f and steps off saddles) and caps each mode's step; from
+   BANDED_INDEFINITE_MIN_N joints on (where that dense O(N^3) work dominated), it takes the
+   banded shifted step instead: the Newton-KKT step of W + tau I, tau twice the most negative
+   tangent curvature's size, found by band Cholesky factors (O(N));
 3. globalises the step by a line search on the l1 merit g + mu |c|_1 with a second-order
    correction (against the Maratos effect); inside the region of quadratic convergence a
    certified step is taken whole.
@@ -30,6 +33,7 @@ from .kkt import DenseLinalg, FirstOrder, KKTPoint, stationarity_floor
 from .options import (
     ACTIVE_CHANGES_PER_JOINT,
     ARMIJO,
+    BANDED_INDEFINITE_MIN_N,
     BOUND_MULTIPLIER_TOL,
     CURVATURE_FLOOR,
     EAGER_HESSIAN_STAT,
@@ -277,9 +281,13 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
             d = dl[0]
             step = _CertifiedStep(fo.stat, W)
         else:
-            # indefinite on the tangent space (dense: rare, far from a maximum)
-            W, J = dense(W), dense(fo.J)
-            Y, Z, R1, w, V, ws = _tangent_eigen(J, W, m)
+            # indefinite on the tangent space (far from a maximum): long banded chains take the
+            # shifted step (O(N)); short ones, and the saddle test of a converged point, the
+            # dense eigen-decomposition
+            shifted = la.banded and prob.N >= BANDED_INDEFINITE_MIN_N
+            if converged or not shifted:
+                W, J = dense(W), dense(fo.J)
+                Y, Z, R1, w, V, ws = _tangent_eigen(J, W, m)
             if converged:
                 if w[0] / ws >= -opts.curv_tol:
                     status = Status.CONVERGED  # positive semi-definite within tolerance
@@ -296,8 +304,14 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
                 mu = 0.0
                 x = xe
                 continue
-            d = _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws, opts.curv_tol,
-                                        trust)
+            if shifted:
+                d = la.shifted_step(prob, W, fo, Gx, trust)
+                if d is None:
+                    status = Status.NON_FINITE
+                    break
+            else:
+                d = _flipped_curvature_step(prob, fo, Gx, W, Y, Z, R1, w, V, ws,
+                                            opts.curv_tol, trust)
             step = None
         need = MERIT_MULTIPLIER_FACTOR * np.max(np.abs(fo.lam)) + MERIT_FLOOR
         if step is not None:

@@ -61,6 +61,24 @@ NEGATIVE_MODE_STEP_L = 0.05
 TRUST_MIN = 1e-3
 TRUST_GROWTH = 2.0
 CURVATURE_FLOOR = 1e-8  # |eigenvalue| floor (relative) when curvature is flipped: no huge steps
+# From this many joints on, the indefinite step is the banded shifted one (banded.BandedLinalg.
+# shifted_step, O(N) per iteration) instead of the flipped-curvature step of a dense
+# eigen-decomposition of Z^T W Z (O(N^3): 0.16 s per iteration at N = 500, alpha = 0, 0.5 s at
+# alpha = 120, which made the N = 500 cases of bench_robustness take 35-135 s CPU). Below it
+# the dense step is cheap and is the one the wide grid's N <= 30 part was validated with (0
+# failures); it is also the threshold of the nested start (COARSE_START_MIN_N).
+BANDED_INDEFINITE_MIN_N = 62
+# The shifted step: the smallest shift tau with W + tau I positive definite on null(J) (a band
+# Cholesky of W + tau I + rho J^T J, rho the largest certificate weight) is bracketed from
+# SHIFT_START (relative to max |diag W|, the curvature floor) by factors of SHIFT_GROWTH, then
+# narrowed by bisection in log tau to a ratio SHIFT_RATIO (a few Cholesky factors of the band).
+# The step uses SHIFT_FACTOR times the bracket's top: the most negative tangent curvature
+# -tau_c becomes +tau_c (about 1 to 1.25 times it), as the dense step's flip makes it.
+SHIFT_START = CURVATURE_FLOOR
+SHIFT_GROWTH = 10.0
+SHIFT_RATIO = 1.25
+SHIFT_FACTOR = 2.0
+SHIFT_MAX_TRIALS = 40  # growth steps before giving up (10^32 x the floor: never reached)
 
 # From this stationarity on, the first trial point of a certified step's line search is evaluated
 # with its Hessian, for the next iteration: such steps are almost always accepted whole (Table 1

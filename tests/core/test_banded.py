@@ -119,3 +119,64 @@ def test_banded_tangent_eigenvalue_is_the_dense_one(name, design, eps, active):
     dense_eig = tangent_max_eig(Wd, fd.J)
     assert dense_eig < 0.0
     assert tangent_max_eig_banded(prob, Wb, fb.J.vals) == pytest.approx(dense_eig, rel=1e-8)
+
+
+def _indefinite_point():
+    """A long planar chain (N = 80) at its generic start, free height: W is indefinite on
+    null(J) there (the case of the shifted step), with the banded and dense KKT pieces."""
+    from hpam_core import MuscleDesign
+    from hpam_core.solver.problem import guess_h_min, initial_shape
+
+    d = MuscleDesign(r_mm=10.0, h_max_mm=300.0, alpha_deg=0.0, t_mm=1.0, n_joints=80,
+                     fiber_bending=False)
+    prob = ChainProblem(d, 10.0, None)
+    P = initial_shape(d, guess_h_min(d))
+    _, Gp, H = objective(P, d, prob.p_mpa, 2)
+    _, _, B = objective(P, d, prob.p_mpa, 2, banded=True)
+    G = -Gp.ravel()
+    bl, dl = BandedLinalg(), DenseLinalg()
+    fb, fd = bl.first_order(prob, P, G), dl.first_order(prob, P, G)
+    Wb = bl.lagrangian_hessian(prob, -B, fb.lam)
+    Wd = dl.lagrangian_hessian(prob, -H, fd.lam)
+    assert bl.certify(prob, Wb, fb) is None  # indefinite on null(J)
+    return prob, G[prob.cols], bl, fb, fd, Wb, Wd
+
+
+def test_definite_shift_brackets_the_most_negative_tangent_curvature():
+    # the band Cholesky bracket against the dense eigenvalues of Z^T W Z (Z: an orthonormal
+    # basis of null(J) from a complete QR)
+    from hpam_core.solver.banded import definite_shift
+    from hpam_core.solver.options import SHIFT_RATIO
+
+    prob, _, _, fb, fd, Wb, Wd = _indefinite_point()
+    Q, _ = np.linalg.qr(fd.J.T, mode="complete")
+    Z = Q[:, prob.m:]
+    lam_min = np.linalg.eigvalsh(Z.T @ Wd @ Z)[0]
+    assert lam_min < 0.0
+    tau = definite_shift(prob, Wb, fb.J.vals)[0]
+    assert -lam_min <= tau <= SHIFT_RATIO * -lam_min
+
+
+def test_shifted_step_solves_the_shifted_kkt_system_and_is_capped():
+    from hpam_core.solver.banded import definite_shift
+    from hpam_core.solver.options import SHIFT_FACTOR, STEP_CAP_L
+
+    prob, Gx, bl, fb, fd, Wb, Wd = _indefinite_point()
+    n, m = prob.n, prob.m
+    tau = definite_shift(prob, Wb, fb.J.vals)[0]
+    # uncapped (a trust factor too large to bind): the dense solve of
+    # [[W + SHIFT_FACTOR tau I, J^T], [J, 0]] [d; l] = [-grad g; -c]
+    K = np.block([[Wd + SHIFT_FACTOR * tau * np.eye(n), fd.J.T], [fd.J, np.zeros((m, m))]])
+    ref = np.linalg.solve(K, np.concatenate([-Gx, -fd.c]))[:n]
+    d = bl.shifted_step(prob, Wb, fb, Gx, trust=1e9)
+    np.testing.assert_allclose(d, ref, rtol=0, atol=1e-9 * np.abs(ref).max())
+    # capped: J d = -c still, the tangent part moves no coordinate by more than the cap, and
+    # along the same direction as the uncapped one
+    dn = -bl.correction(prob, fb, fb.c)
+    dc = bl.shifted_step(prob, Wb, fb, Gx, trust=0.01)
+    np.testing.assert_allclose(fd.J @ dc, -fd.c, atol=1e-12 * prob.L)
+    cap = 0.01 * STEP_CAP_L * prob.L
+    assert np.abs(ref - dn).max() > cap  # the cap binds here
+    assert np.abs(dc - dn).max() == pytest.approx(cap, rel=1e-12)
+    np.testing.assert_allclose((dc - dn) / cap, (ref - dn) / np.abs(ref - dn).max(),
+                               atol=1e-9)

@@ -102,3 +102,39 @@ def test_pressure_continuation_decides_a_probe_newton_cannot_solve_cold():
     assert r is not None and r.success and r.p_kpa == pytest.approx(1e-6) and r.force_n < 0.0
     m = max_contraction(d, 1e-6)
     assert m.success and m.status == Status.NO_CONTRACTION and m.eps == 0.0
+
+
+def test_warm_options_cap_only_long_newton_chains():
+    from hpam_core.branch import WARM_MAXITER, warm_options
+
+    long, short = preset("table1-a60").with_(n_joints=100), preset("table1-a60")
+    assert warm_options(long, None, "newton") == {"maxiter": WARM_MAXITER}
+    assert warm_options(long, {"tol": 1e-10, "maxiter": 7}, "newton") == {"tol": 1e-10,
+                                                                           "maxiter": 7}
+    opts = {"eig": True}
+    assert warm_options(short, opts, "newton") is opts
+    assert warm_options(long, opts, "slsqp") is opts
+    assert opts == {"eig": True}  # the caller's dict is not modified
+
+
+def test_warm_start_off_its_basin_falls_back_to_the_cold_branch():
+    # Table 1 alpha = 120 at 5 kPa, N = 500, the sweep's second height from the first one's
+    # shape: uncapped, 188 shifted steps reach a maximum of f below the branch's (another
+    # branch: F 17.8 N instead of 16.9 N, which N = 241 gives); capped at WARM_MAXITER, the
+    # solve falls back to the nested cold start, which is on the branch
+    from hpam_core.branch import WARM_MAXITER, solve_fixed
+
+    d = preset("table1-a120").with_(n_joints=500)
+    eps_max = solve(d, 5.0).eps  # 0.18001
+    h1, h2 = d.h_max_mm * (1 - eps_max / 8), d.h_max_mm * (1 - eps_max / 4)
+    x0 = solve(d, 5.0, h1).joints
+    cold = solve(d, 5.0, h2)
+    capped = solve_fixed(d, 5.0, h2, x0)
+    assert cold.success and capped.success and capped.nit < WARM_MAXITER
+    assert capped.f == pytest.approx(cold.f, rel=1e-12)
+    assert capped.force_n == pytest.approx(cold.force_n, rel=1e-9)
+    ref = solve(d.with_(n_joints=241), 5.0, h2)
+    assert capped.force_n == pytest.approx(ref.force_n, rel=2e-3)  # smooth in N
+    jump = solve(d, 5.0, h2, x0=x0)  # uncapped
+    assert jump.success and jump.nit > WARM_MAXITER
+    assert jump.f < cold.f and abs(jump.force_n - ref.force_n) > 0.02 * ref.force_n
