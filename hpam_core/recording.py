@@ -85,6 +85,8 @@ def record_sweep(s: SweepResult, path: str | os.PathLike) -> Path:
                                for k, name in plots.items()]),
                 column_shares=[3, 2]),
             rrb.TimePanel(timeline=TIMELINE, state="expanded"),
+            rrb.BlueprintPanel(state="expanded"),
+            rrb.SelectionPanel(state="expanded"),
             collapse_panels=False))
         rec.log("muscle", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for k, name in plots.items():

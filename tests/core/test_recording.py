@@ -106,6 +106,13 @@ def test_sweep_recording_round_trip(tmp_path):
     views = [n for bp in reader.blueprints() for c in reader.stream(store=bp).to_chunks()
              for n in c.to_record_batch().schema.names if n == "ViewBlueprint:class_identifier"]
     assert len(views) == 5  # the 3D view and four plots
+    panels = [c.to_record_batch().column(n).to_pylist()[0][0]
+              for bp in reader.blueprints() for c in reader.stream(store=bp).to_chunks()
+              for n in c.to_record_batch().schema.names if n.endswith("Blueprint:state")]
+    assert len(panels) == 3 and set(panels) == {3}  # time, blueprint, selection: expanded
+    # the surface carries outward normals (so it is shaded)
+    normals = np.asarray(verts[0].to_record_batch().column("Mesh3D:vertex_normals").to_pylist()[0])
+    np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-6)
 
 
 def test_interrupted_recording_leaves_nothing(tmp_path):
