@@ -18,19 +18,27 @@ this grid, alpha = 179 deg with t >= 1 mm (its waist is 0.087 mm); in the contin
 alpha in [0, 180), t / r in [0, 1] the refused region is 3.2 %. Prints the counts (target: 0
 failures), the slowest cases and the run time.
 
-Measured (full grid, load average 2.0-2.3 on 2 cores, all runs at nice 19): 0 failures of 472
+Measured (full grid, load average 2.0 on 2 cores, all runs at nice 19): 0 failures of 472
 (78 refused, 69 no contraction), second-order sufficiency at every returned point (worst
-tangent eigenvalue -1.46e-10), 140 s CPU (148 s wall). Before the banded shifted step and the
-warm-start cap (options.BANDED_INDEFINITE_MIN_N, branch.WARM_MAXITER) the same grid took 488 s
-CPU, 379 s of it in its three N = 500 cases (200-iteration runs of dense indefinite steps,
-0.16-0.5 s each). ``--cases slow --compare``, CPU s before -> after (max |dF|):
-h/r 30, alpha 0, t 1, 10 kPa, no bending 41.0 -> 5.1 (0); h/r 5, alpha 0, t 1, 0.1 kPa 181.5 ->
-6.6 (2.3e-3 N: the old branch walk lost the branch at eps 3.8e-3, a failed solve, and took an
-unbracketed free-height maximum; the new one brackets F's sign change and finds a maximum with f
-higher by 1e-5 N mm); h/r 1, alpha 120, t 10, 1e-6 kPa 156.2 -> 1.5 (0, no contraction). The
-other changed cases of the grid (all at N = 100) move by <= 4.2e-10 N; N < 62 is unchanged by
-construction. ``--cases table1``: 222 -> 41 s CPU, max |dF| 1.25e-10 N (alpha 120 at 5 kPa,
-N = 500: 179 -> 3.2 s).
+tangent eigenvalue -1.46e-10), 127 s CPU (138 s wall). Before the banded shifted step and the
+warm-start cap (options.BANDED_INDEFINITE_MIN_N, SHIFTED_STEP_MIN_STAT, branch.WARM_MAXITER) the
+same grid took 488 s CPU, 379 s of it in its three N = 500 cases (200-iteration runs of dense
+indefinite steps, 0.16-0.5 s each). ``--cases slow --compare``, CPU s before -> after (spread
+over 4 runs at load 2), max |dF|: h/r 30, alpha 0, t 1, 10 kPa, no bending 41.0 -> 4.9-5.8, 0;
+h/r 5, alpha 0, t 1, 0.1 kPa 181.5 -> 6.0-8.7, 2.3e-3 N (eps_max 0.0019819 -> 0.0019842: the
+old branch walk failed a solve at eps 3.8e-3 and took an unbracketed free-height maximum; the
+new one brackets F's sign change and its maximum has f higher by 1e-5 N mm); h/r 1, alpha 120,
+t 10, 1e-6 kPa 156.2 -> 1.1-1.5, 0 (no contraction). The other changed cases of the grid (all
+at N = 100) move by <= 4.2e-10 N; N < 62 is unchanged by construction. ``--cases table1``:
+222 -> 36-47 s CPU, max |dF| 1.25e-10 N (alpha 120 at 5 kPa, N = 500: 179 -> 3-4 s).
+Beyond the grid, ``--cases sample --seed 1/2/3`` (36 other N = 100 cases): 0 failures (one,
+h/r 0.2, alpha 0, t 1, 1e-6 kPa, failed with the shifted step alone: SHIFTED_STEP_MIN_STAT);
+4 move, all alpha = 0 with fiber bending on: h/r 5, t 10, 0.1 kPa (eps_max 2.91e-5 -> 3.20e-5
+near rest, where branches of nearly equal f cross, see BRACKET_LOW_FACTOR in hpam_core.branch:
+F on the shifted grid by up to 1.6 N); h/r 5, t 1, 10 kPa (eps_max 0.294903 -> 0.294914, F by
+7.4e-4 of 37 N); h/r 5, t 0, 0.1 kPa (F by 1.1e-3 of 0.34 N, eps_max unchanged); h/r 0.2, t 10,
+10 kPa (2.6e-7 N). In the first three (those checked) the new maximum and every new sweep point
+that moved has the higher f: the shifted step from the nested start reached a better maximum.
 
     python benchmarks/bench_robustness.py [--quick] [--points 8] [--seed 0]
     python benchmarks/bench_robustness.py --cases slow --save after.json --compare before.json

@@ -8,8 +8,9 @@ Every iteration measures the KKT conditions at the current point (:mod:`.kkt`) a
 2. otherwise eigen-decomposes the reduced Hessian Z^T W Z, flips its negative curvature (so the
    iteration climbs to a maximum of f and steps off saddles) and caps each mode's step; from
    BANDED_INDEFINITE_MIN_N joints on (where that dense O(N^3) work dominated), it takes the
-   banded shifted step instead: the Newton-KKT step of W + tau I, tau twice the most negative
-   tangent curvature's size, found by band Cholesky factors (O(N));
+   banded shifted step instead while stationarity is above SHIFTED_STEP_MIN_STAT: the
+   Newton-KKT step of W + tau I, tau twice the most negative tangent curvature's size, found by
+   band Cholesky factors (O(N));
 3. globalises the step by a line search on the l1 merit g + mu |c|_1 with a second-order
    correction (against the Maratos effect); inside the region of quadratic convergence a
    certified step is taken whole.
@@ -48,6 +49,7 @@ from .options import (
     NEGATIVE_MODE_STEP_L,
     ROUNDOFF_ACCEPT,
     SADDLE_STEPS_L,
+    SHIFTED_STEP_MIN_STAT,
     STALL_RATIO,
     STEP_CAP_L,
     TRUST_GROWTH,
@@ -284,7 +286,8 @@ def newton(prob: ChainProblem, x0: np.ndarray, opts: SolverOptions) -> NewtonOut
             # indefinite on the tangent space (far from a maximum): long banded chains take the
             # shifted step (O(N)); short ones, and the saddle test of a converged point, the
             # dense eigen-decomposition
-            shifted = la.banded and prob.N >= BANDED_INDEFINITE_MIN_N
+            shifted = (la.banded and prob.N >= BANDED_INDEFINITE_MIN_N
+                       and fo.stat > SHIFTED_STEP_MIN_STAT)
             if converged or not shifted:
                 W, J = dense(W), dense(fo.J)
                 Y, Z, R1, w, V, ws = _tangent_eigen(J, W, m)

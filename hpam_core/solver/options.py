@@ -68,6 +68,11 @@ CURVATURE_FLOOR = 1e-8  # |eigenvalue| floor (relative) when curvature is flippe
 # the dense step is cheap and is the one the wide grid's N <= 30 part was validated with (0
 # failures); it is also the threshold of the nested start (COARSE_START_MIN_N).
 BANDED_INDEFINITE_MIN_N = 62
+# ... while the point is this far from stationarity: closer, the dense step's per-mode floors,
+# caps and its push along a negative mode take it to a certified maximum (the shifted step alone
+# stalled at stationarity 1e-7-1e-4 on h/r = 0.2, alpha = 0, t = 1 at 1e-6 kPa, N = 100, and
+# that sweep failed); far from it, where the long runs of indefinite steps were, it is O(N).
+SHIFTED_STEP_MIN_STAT = 1e-3
 # The shifted step: the smallest shift tau with W + tau I positive definite on null(J) (a band
 # Cholesky of W + tau I + rho J^T J, rho the largest certificate weight) is bracketed from
 # SHIFT_START (relative to max |diag W|, the curvature floor) by factors of SHIFT_GROWTH, then

@@ -138,3 +138,16 @@ def test_warm_start_off_its_basin_falls_back_to_the_cold_branch():
     jump = solve(d, 5.0, h2, x0=x0)  # uncapped
     assert jump.success and jump.nit > WARM_MAXITER
     assert jump.f < cold.f and abs(jump.force_n - ref.force_n) > 0.02 * ref.force_n
+
+
+def test_long_chain_near_its_round_off_floor_converges_by_the_dense_end_game():
+    # h/r = 0.2, alpha = 0, t = 1 mm at 1e-6 kPa, N = 100: the branch walk's probe is decided by
+    # pressure continuation, whose last solves start near an uncertified maximum; the shifted
+    # step alone stalled there (stationarity 1e-7-1e-4, 200 iterations) and the sweep raised.
+    # Below SHIFTED_STEP_MIN_STAT the dense step finishes: no contraction, as at N = 30.
+    d = MuscleDesign(r_mm=10.0, h_max_mm=2.0, alpha_deg=0.0, t_mm=1.0, n_joints=100,
+                     fiber_bending=False)
+    s = sweep(d, 1e-6, 4)
+    assert s.max_result.status == Status.NO_CONTRACTION
+    assert s.eps_max == 0.0 and np.all(s.force_n == 0.0)
+    assert rest_branch_max(d.with_(n_joints=30), 1e-6).status == Status.NO_CONTRACTION
