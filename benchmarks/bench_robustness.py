@@ -31,14 +31,17 @@ new one brackets F's sign change and its maximum has f higher by 1e-5 N mm); h/r
 t 10, 1e-6 kPa 156.2 -> 1.1-1.5, 0 (no contraction). The other changed cases of the grid (all
 at N = 100) move by <= 4.2e-10 N; N < 62 is unchanged by construction. ``--cases table1``:
 222 -> 36-47 s CPU, max |dF| 1.25e-10 N (alpha 120 at 5 kPa, N = 500: 179 -> 3-4 s).
-Beyond the grid, ``--cases sample --seed 1/2/3`` (36 other N = 100 cases): 0 failures (one,
+Beyond the grid, ``--cases sample --seed 1 ... 7`` (84 other N = 100 cases): 0 failures (one,
 h/r 0.2, alpha 0, t 1, 1e-6 kPa, failed with the shifted step alone: SHIFTED_STEP_MIN_STAT);
-4 move, all alpha = 0 with fiber bending on: h/r 5, t 10, 0.1 kPa (eps_max 2.91e-5 -> 3.20e-5
-near rest, where branches of nearly equal f cross, see BRACKET_LOW_FACTOR in hpam_core.branch:
-F on the shifted grid by up to 1.6 N); h/r 5, t 1, 10 kPa (eps_max 0.294903 -> 0.294914, F by
-7.4e-4 of 37 N); h/r 5, t 0, 0.1 kPa (F by 1.1e-3 of 0.34 N, eps_max unchanged); h/r 0.2, t 10,
-10 kPa (2.6e-7 N). In the first three (those checked) the new maximum and every new sweep point
-that moved has the higher f: the shifted step from the nested start reached a better maximum.
+8 move by more than 1e-9 N, all alpha = 0 with fiber bending on but one (h/r 30, alpha 179,
+t 0, 1e4 kPa: 7.5e-6 of 4.8e5 N): h/r 5, t 10, 0.1 kPa (eps_max 2.91e-5 -> 3.20e-5 near rest,
+where branches of nearly equal f cross, see BRACKET_LOW_FACTOR in hpam_core.branch: F on the
+shifted grid by up to 1.6 N); h/r 0.2, t 1 and t 10, 1e4 kPa (eps_max 5.523e-3 -> 5.526e-3,
+F by 2.7 and 1.9 of 6226 N); h/r 5, t 1, 10 kPa (eps_max 0.294903 -> 0.294914, F by 7.4e-4 of
+37 N); h/r 5, t 1 and t 0, 0.1 kPa (F by 8.1e-3 of 2.5 N and 1.1e-3 of 0.34 N); h/r 0.2, t 10,
+10 kPa (2.6e-7 N). In the four checked (h/r 5 t 10, 5 t 1 10 kPa, 5 t 0, 0.2 t 1) the new
+maximum and every sweep point that moved has the higher f: the shifted step from the nested
+start reached a better maximum.
 
     python benchmarks/bench_robustness.py [--quick] [--points 8] [--seed 0]
     python benchmarks/bench_robustness.py --cases slow --save after.json --compare before.json
