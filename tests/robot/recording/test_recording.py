@@ -401,3 +401,27 @@ def test_tiled_strings_are_the_names_repeated():
     got = TiledStrings(names)(3)
     assert str(got.type) == "string" and got.to_pylist() == names * 3
     assert TiledStrings(names)(0).to_pylist() == []
+
+
+def test_a_chunk_of_more_frames_than_its_first_buffer_keeps_every_frame(tmp_path, worm_curves,
+                                                                        design):
+    """frame() at every step: one chunk outgrows the buffer's first 32 rows (it doubles), and
+    every frame's values reach the file in order."""
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "w.rrd"
+    rec = SimRecorder(path, worm.model, worm.data, worm.bank, design, fibers=False)
+    gait, F, lid = TravellingWave(period_s=0.2), [], []
+    for _ in range(70):  # 0.7 s in steps of 10 ms, a frame each
+        worm.bank.set_command(gait.command_kpa(worm.time_s, worm.n))
+        worm.bank.step(100)
+        rec.frame()
+        F.append(worm.bank.force_n)
+        lid.append(worm.data.xpos[worm.model.body("lid0").id].copy())
+    assert len(rec._cols) == 69  # the first frame was written at once, the rest is one chunk
+    rec.close()
+    chunks = read_chunks(path)
+    t, got = column(chunks, "/muscles/force_n", "Scalars:scalars")
+    assert len(t) == 70 and np.all(np.diff(t) > 0)
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(F))
+    _, tr, _ = frame_poses(chunks, "body/lid0")
+    np.testing.assert_allclose(tr, np.asarray(lid), atol=1e-6)
