@@ -256,7 +256,7 @@ class SimRecorder:
         if fibers and (fibers_drawn < 2 or fibers_drawn % 2 or fibers_drawn > design.n_fibers):
             raise ValueError(f"fibers_drawn must be even, in [2, n_fibers = {design.n_fibers}], "
                              f"got {fibers_drawn}")
-        if not (isinstance(n_around, int) and n_around >= 3):
+        if not (isinstance(n_around, (int, np.integer)) and n_around >= 3):
             raise ValueError(f"n_around must be an integer >= 3 (vertices around a ring), "
                              f"got {n_around!r}")
         self.path = check_file_target(path, suffix=".rrd", what="recording path")

@@ -234,6 +234,10 @@ def test_the_path_is_checked_when_the_recorder_is_made(tmp_path, worm_curves, de
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, fps=0.0)
     with pytest.raises(ValueError, match="n_around"):
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, n_around=2)
+    with pytest.raises(ValueError, match="n_around"):
+        SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design, n_around=8.0)
+    SimRecorder(tmp_path / "ok.rrd", worm.model, worm.data, worm.bank, design,
+                n_around=np.int64(8)).abort()  # a numpy integer is an integer
     with pytest.raises(ValueError, match="flush_every_s"):
         SimRecorder(tmp_path / "x.rrd", worm.model, worm.data, worm.bank, design,
                     flush_every_s=float("nan"))
