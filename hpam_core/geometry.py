@@ -28,23 +28,46 @@ def _mesh_topology(n_rings: int, n_around: int) -> np.ndarray:
     return out
 
 
-def surface_vertices(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
-    """Vertices (..., N * n_around, 3) of the revolved meridian of joints (..., N, 3), in the
-    joints' float type (float32 stays float32: what a renderer takes, at half the cost)."""
+def _joints(joints, min_joints: int = 0) -> np.ndarray:
+    """``joints`` as an array (..., N, 3) of N >= min_joints joints, float32 kept (what a
+    renderer takes, at half the cost), any other type as float64."""
     joints = np.asarray(joints)
     if joints.dtype not in (np.float32, np.float64):
         joints = joints.astype(float)
-    if joints.ndim < 2 or joints.shape[-1] != 3:
-        raise ValueError(f"joints must have shape (..., N, 3), got {joints.shape}")
+    if joints.ndim < 2 or joints.shape[-1] != 3 or joints.shape[-2] < min_joints:
+        n = "N" if min_joints <= 1 else f"N >= {min_joints}"
+        raise ValueError(f"joints must have shape (..., {n}, 3), got {joints.shape}")
+    return joints
+
+
+def _check_n_around(n_around: int) -> None:
     if n_around < 3:
         raise ValueError(f"n_around must be >= 3, got {n_around}")
-    r = np.hypot(joints[..., 0], joints[..., 1])[..., None]
-    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False).astype(joints.dtype)
-    verts = np.empty(joints.shape[:-1] + (n_around, 3), dtype=joints.dtype)
-    verts[..., 0] = r * np.cos(t)
-    verts[..., 1] = r * np.sin(t)
-    verts[..., 2] = joints[..., 2:3]
-    return verts.reshape(joints.shape[:-2] + (-1, 3))
+
+
+def _around(radial: np.ndarray, axial: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """The vectors (radial, 0, axial) of a meridian (..., N) turned about z to each of the
+    ``angles`` (A,): (..., N * A, 3), ring-major, in ``radial``'s float type."""
+    c, s = np.cos(angles).astype(radial.dtype), np.sin(angles).astype(radial.dtype)
+    out = np.empty(radial.shape + (angles.size, 3), dtype=radial.dtype)
+    out[..., 0] = radial[..., None] * c
+    out[..., 1] = radial[..., None] * s
+    out[..., 2] = axial[..., None]
+    return out.reshape(radial.shape[:-1] + (-1, 3))
+
+
+def _full_turn(n_around: int, dtype) -> np.ndarray:
+    """The angles of n_around vertices around a ring, in ``dtype`` (as the meshes always had)."""
+    return np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False).astype(dtype)
+
+
+def surface_vertices(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
+    """Vertices (..., N * n_around, 3) of the revolved meridian of joints (..., N, 3), in the
+    joints' float type (float32 stays float32)."""
+    joints = _joints(joints)
+    _check_n_around(n_around)
+    r = np.hypot(joints[..., 0], joints[..., 1])
+    return _around(r, joints[..., 2], _full_turn(n_around, joints.dtype))
 
 
 def _meridian_normal(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -60,18 +83,9 @@ def _meridian_normal(joints: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def surface_normals(joints: np.ndarray, n_around: int = 48) -> np.ndarray:
     """Outward unit normals (..., N * n_around, 3) at :func:`surface_vertices`' vertices."""
-    joints = np.asarray(joints)
-    if joints.dtype not in (np.float32, np.float64):
-        joints = joints.astype(float)
-    if joints.ndim < 2 or joints.shape[-1] != 3 or joints.shape[-2] < 2:
-        raise ValueError(f"joints must have shape (..., N >= 2, 3), got {joints.shape}")
-    nr, nz = _meridian_normal(joints)
-    t = np.linspace(0.0, 2.0 * np.pi, n_around, endpoint=False).astype(joints.dtype)
-    out = np.empty(joints.shape[:-1] + (n_around, 3), dtype=joints.dtype)
-    out[..., 0] = nr[..., None] * np.cos(t)
-    out[..., 1] = nr[..., None] * np.sin(t)
-    out[..., 2] = nz[..., None]
-    return out.reshape(joints.shape[:-2] + (-1, 3))
+    joints = _joints(joints, min_joints=2)
+    _check_n_around(n_around)
+    return _around(*_meridian_normal(joints), _full_turn(n_around, joints.dtype))
 
 
 def surface_mesh(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, np.ndarray]:
@@ -104,29 +118,12 @@ def surface_sector(joints: np.ndarray, n_around: int = 48) -> tuple[np.ndarray, 
 
     Normals are :func:`surface_normals`' (the meridian's, turned out of the axis), equal on the
     shared edge of two sectors, so the drawn surface has no seams."""
-    joints = np.asarray(joints)
-    if joints.dtype not in (np.float32, np.float64):
-        joints = joints.astype(float)
-    if joints.ndim < 2 or joints.shape[-1] != 3 or joints.shape[-2] < 2:
-        raise ValueError(f"joints must have shape (..., N >= 2, 3), got {joints.shape}")
-    if n_around < 3:
-        raise ValueError(f"n_around must be >= 3, got {n_around}")
+    joints = _joints(joints, min_joints=2)
+    _check_n_around(n_around)
+    sector = np.array([0.0, 2.0 * np.pi / n_around])
     r = np.hypot(joints[..., 0], joints[..., 1])
-    z = joints[..., 2]
-    nr, nz = _meridian_normal(joints)
-    nr, nz = nr[..., None], nz[..., None]
-    t = np.array([0.0, 2.0 * np.pi / n_around])
-    c, s = np.cos(t).astype(joints.dtype), np.sin(t).astype(joints.dtype)
-    shape = joints.shape[:-1] + (2, 3)
-    verts, normals = np.empty(shape, dtype=joints.dtype), np.empty(shape, dtype=joints.dtype)
-    verts[..., 0] = r[..., None] * c
-    verts[..., 1] = r[..., None] * s
-    verts[..., 2] = z[..., None]
-    normals[..., 0] = nr * c
-    normals[..., 1] = nr * s
-    normals[..., 2] = nz
-    flat = joints.shape[:-2] + (-1, 3)
-    return verts.reshape(flat), normals.reshape(flat)
+    return (_around(r, joints[..., 2], sector),
+            _around(*_meridian_normal(joints), sector))
 
 
 def sector_turns(n_around: int) -> np.ndarray:
@@ -141,11 +138,7 @@ def fiber_strips(joints: np.ndarray, n_fibers: int) -> np.ndarray:
     """All fibers of the braid as polylines (..., n_fibers, N, 3) in mm for joints (..., N, 3):
     n_fibers // 2 copies of the fiber evenly around the axis and as many of its mirror image
     (the other braid direction)."""
-    joints = np.asarray(joints)
-    if joints.dtype not in (np.float32, np.float64):
-        joints = joints.astype(float)
-    if joints.ndim < 2 or joints.shape[-1] != 3:
-        raise ValueError(f"joints must have shape (..., N, 3), got {joints.shape}")
+    joints = _joints(joints)
     if n_fibers < 2 or n_fibers % 2:
         raise ValueError(f"n_fibers must be an even number >= 2, got {n_fibers}")
     half = n_fibers // 2
