@@ -475,7 +475,7 @@ class SimRecorder:
             for key, name in (("F", "force_n"), ("p", "pressure_kpa"), ("c", "command_kpa"),
                               ("eps", "eps")):
                 rec.send_columns(f"muscles/{name}", indexes=times, columns=rr.Scalars.columns(
-                    scalars=np.asarray(c[key], dtype=float).ravel()).partition(counts))
+                    scalars=c[key].ravel()).partition(counts))
             origin, quat = self._send_muscles(times, nf, n)
             self._send_frames(nf, origin, quat)
         if self._steps:
@@ -488,11 +488,11 @@ class SimRecorder:
 
         rec, c = self.rec, self._cols
         # muscle shapes at each frame's (eps, p), in the muscle's frame, stretched to its tendon
-        eps = np.clip(np.asarray(c["eps"]), 0.0, None).ravel()
-        J = self.shapes.joints_at(eps, np.asarray(c["p"]).ravel())
+        eps = np.clip(c["eps"], 0.0, None).ravel()
+        J = self.shapes.joints_at(eps, c["p"].ravel())
         J = J.reshape(nf, n, *J.shape[1:])  # (frames, n, N, 3) mm
-        sx = np.asarray(c["sites"])  # (frames, n, 2, 3)
-        sm = np.asarray(c["site_mat"]).reshape(nf, n, 3, 3)
+        sx = c["sites"]  # (frames, n, 2, 3)
+        sm = c["site_mat"].reshape(nf, n, 3, 3)
         origin, R, L = muscle_frames(sx[:, :, 0], sx[:, :, 1], sm)
         Jm = units.mm_to_m(J)
         Jm[..., 2] = J[..., 2] / J[..., -1:, 2] * L[..., None]
@@ -518,12 +518,10 @@ class SimRecorder:
         import rerun as rr
 
         c = self._cols
-        K, B = len(self._frame_names), len(self._scene.moving_ids)
-        pos = np.concatenate([np.asarray(c["bx"], dtype=np.float32).reshape(nf, B, 3),
-                              muscle_origin], axis=1)  # (frames, K, 3)
-        quat = np.concatenate([xyzw(np.asarray(c["bq"]).reshape(nf, B, 4)), muscle_quat],
-                              axis=1)  # (frames, K, 4)
-        t = np.repeat(np.asarray(c["t"]), K)
+        K = len(self._frame_names)
+        pos = np.concatenate([c["bx"].astype(np.float32), muscle_origin], axis=1)  # (frames, K, 3)
+        quat = np.concatenate([xyzw(c["bq"]), muscle_quat], axis=1)  # (frames, K, 4)
+        t = np.repeat(c["t"], K)
         self.rec.send_columns(FRAMES_ENTITY, indexes=[rr.TimeColumn(TIMELINE, duration=t)],
                               columns=rr.Transform3D.columns(
                                   translation=pos.reshape(-1, 3), quaternion=quat.reshape(-1, 4),

@@ -429,3 +429,20 @@ def test_a_chunk_of_more_frames_than_its_first_buffer_keeps_every_frame(tmp_path
     np.testing.assert_array_equal(np.asarray(got), np.asarray(F))
     _, tr, _ = frame_poses(chunks, "body/lid0")
     np.testing.assert_allclose(tr, np.asarray(lid), atol=1e-6)
+
+
+def test_reusing_the_buffer_never_alters_what_was_sent(tmp_path, worm_curves, design):
+    """Each chunk's rows are overwritten by the next chunk's frames while Rerun may still be
+    writing the last one (the loop does not wait): over 20 chunks, every frame's forces and lid
+    pose on the file are the values of its own step."""
+    worm = Worm(WormConfig(design=design), curves=worm_curves)
+    path = tmp_path / "w.rrd"
+    rec = SimRecorder(path, worm.model, worm.data, worm.bank, design, fps=100.0,
+                      flush_every_s=0.1, fibers=False)
+    seen = run(worm, rec, 200)  # 2 s, a frame every 10 ms, chunks of 0.09 s
+    rec.close()
+    chunks = read_chunks(path)
+    _, F = column(chunks, "/muscles/force_n", "Scalars:scalars")
+    np.testing.assert_array_equal(np.asarray(F), seen["F"])
+    _, tr, _ = frame_poses(chunks, "body/lid0")
+    np.testing.assert_allclose(tr, seen["lid0"], atol=1e-6)
