@@ -110,7 +110,9 @@ def _judge(prob: ChainProblem, pt: KKTPoint, status: Status, method: str,
         ok_first = (pt.stat <= max(ROUNDOFF_ACCEPT * opts.tol, pt.stat_floor)
                     and pt.cres <= ROUNDOFF_ACCEPT * opts.ctol)
     tmax = None
-    if opts.eig:
+    if opts.eig and pt.tangent_max_eig is not None:
+        tmax = pt.tangent_max_eig
+    elif opts.eig:
         if pt.certified and isinstance(pt.W, SymBand):
             tmax = tangent_max_eig_banded(prob, pt.W, pt.J.vals)  # O(N)
         if tmax is None:
@@ -438,7 +440,8 @@ def _solve_extended(spec: ModelSpec, p: float, h: float | None, method: str,
     prob = ChainProblem(design, p, h)
     prob.active = active
     prob.nfev = nfev
-    pt, status, nit, wall, e_s = solve_extended(prob, P0, ext, opts.tol, opts.ctol)
+    pt, status, nit, wall, e_s = solve_extended(prob, P0, ext, opts.tol, opts.ctol,
+                                                opts.linalg, opts.eig)
     res = build_result(prob, pt, status, nit, "newton", opts, spec)
     return replace(res, method=method, f=pt.f,
                    **extension_fields(spec, prob, pt, ext, wall, e_s))

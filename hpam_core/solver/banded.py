@@ -255,7 +255,8 @@ def definite_shift(prob, W: SymBand, jvals: np.ndarray):
     return hi, base, rho
 
 
-def tangent_max_eig_banded(prob, W: SymBand, jvals: np.ndarray) -> float | None:
+def tangent_max_eig_banded(prob, W: SymBand, jvals: np.ndarray, pat=None,
+                           cdiag: np.ndarray | None = None) -> float | None:
     """:func:`.kkt.tangent_max_eig` at a point whose W is positive definite on null(J) (a
     certified point), in O(N) work: the extreme eigenvalues of the reduced Hessian Z^T W Z by
     Lanczos (ARPACK) on two symmetric operators built from banded KKT solves, instead of a dense
@@ -266,16 +267,21 @@ def tangent_max_eig_banded(prob, W: SymBand, jvals: np.ndarray) -> float | None:
     - b -> P W P b with P the orthogonal projection on null(J) (the [[I, J^T], [J, 0]] solve):
       its largest eigenvalue is lambda_max.
 
+    ``pat`` (default ``prob.pattern()``) and ``cdiag``: another pattern whose rows with
+    cdiag = 1 (and zero ``jvals``) are decoupled, so that null(J) is that of the other rows
+    (the hard rows of :mod:`.extended`, whose elastic link rows are in W).
+
     Returns -lambda_min / lambda_max (< 0: a strict maximum of f), or None when a factor fails
     or a run does not converge (the caller falls back to the dense form)."""
     from scipy.sparse.linalg import ArpackError, ArpackNoConvergence, LinearOperator, eigsh
 
-    pat = prob.pattern()
+    pat = prob.pattern() if pat is None else pat
     n = pat.n
-    if n - pat.m < 2:
+    m = pat.m if cdiag is None else int(np.sum(cdiag == 0.0))
+    if n - m < 2:
         return None  # too few tangent directions for Lanczos: the dense form is cheap
-    kkt = pat.factor_newton(jvals, W.ab)
-    proj = pat.factor_projection(jvals)
+    kkt = pat.factor_newton(jvals, W.ab, cdiag)
+    proj = pat.factor_projection(jvals, cdiag)
     if kkt is None or proj is None:
         return None
     zeros = np.zeros(pat.m)

@@ -31,9 +31,12 @@ Confinement
 
 Iteration: Newton on the KKT equations above (the Lagrangian Hessian W adds lam_j / R on the
 x, y of each held joint), damped by backtracking on the scaled residual norm, from the
-inextensible free solution (or ``x0``); dense linear algebra, O(N^3) per iteration (fine for the
-N <= a few hundred of tables and checks). Second-order sufficiency: W + J_c^T D_c^-1 J_c (the
-Hessian of g + E_s) positive definite on the null space of the hard rows (Finsler's lemma).
+inextensible free solution (or ``x0``). The KKT matrix is banded in the inextensible solver's
+interleaved order (:mod:`.pattern`: each link's row after its second joint's variables, a wall
+row after its joint's), with -D on the rows' diagonal: banded LU (gbtrf), O(N) work per
+iteration (``linalg="banded"``, the default; ``"dense"``, O(N^3), is kept as the reference).
+Second-order sufficiency: W + J_c^T D_c^-1 J_c (the Hessian of g + E_s) positive definite on
+the null space of the hard rows (Finsler's lemma; a band Cholesky).
 """
 
 from __future__ import annotations
@@ -48,7 +51,10 @@ import scipy.linalg as sla
 from ..design import MuscleDesign
 from ..energy import objective
 from ..fiber import FIBER_STRENGTH_MPA, LinearElastic, Superelastic  # noqa: F401 (re-export)
-from .kkt import KKTPoint, certify, hessian_scale
+from .banded import SparseRows, SymBand, band_cholesky, tangent_max_eig_banded
+from .kkt import KKTPoint, certify, hessian_scale, tangent_max_eig
+from .options import CERTIFICATE_RHOS
+from .pattern import kkt_pattern
 from .problem import ChainProblem
 from .status import Status
 
@@ -124,12 +130,40 @@ class _Extended:
     """The chain problem ``prob`` (its held azimuth bounds fixed) plus compliant link rows and
     the wall rows of the joints in ``wall``."""
 
-    def __init__(self, prob: ChainProblem, ext: Extensions):
+    def __init__(self, prob: ChainProblem, ext: Extensions, banded: bool = True):
         self.prob = prob
         self.ext = ext
         self.R = ext.pipe_radius_mm
         self.wall: list[int] = []
         self.pos = {int(c): i for i, c in enumerate(prob.cols)}
+        self.banded = banded
+
+    def pattern(self):
+        """The banded KKT pattern of the links, the held azimuth bounds and the wall rows."""
+        prob = self.prob
+        return kkt_pattern(prob.N, prob.d.alpha_deg == 0.0, prob.free_h, tuple(prob.active),
+                           tuple(self.wall))
+
+    def rows_sparse(self, P):
+        """c (m,) and J as :class:`.banded.SparseRows` (in the order of :meth:`pattern`)."""
+        prob = self.prob
+        pat = self.pattern()
+        L = prob.L
+        D = np.diff(P, axis=0)
+        c = [(np.einsum("ij,ij->i", D, D) - L**2) / (2.0 * L)]
+        vals = [np.concatenate([-D / L, D / L], axis=1).ravel()]
+        if prob.active:
+            links = np.array([a[0] for a in prob.active])
+            dirs = prob._bound_dir[[a[1] for a in prob.active]]
+            c.append(np.einsum("ij,ij->i", D[links, :2], dirs))
+            vals.append(np.concatenate([-dirs, dirs], axis=1).ravel())
+        if self.wall:
+            R = self.R
+            idx = np.array(self.wall)
+            c.append((P[idx, 0] ** 2 + P[idx, 1] ** 2 - R**2) / (2.0 * R))
+            vals.append((P[idx, :2] / R).ravel())
+        jv = np.concatenate(vals)[pat.jkeep]
+        return np.concatenate(c), SparseRows(pat.jrows, pat.jcols, jv, (pat.m, pat.n))
 
     @property
     def m(self) -> int:
@@ -191,7 +225,10 @@ class _Extended:
         return c, J
 
     def evaluate(self, x, lam, order=2):
-        """P, f, full gradient G of g, c, J, residuals (r1, r2) and (order 2) W."""
+        """P, f, full gradient G of g, c, J, residuals (r1, r2) and (order 2) W (banded: J
+        SparseRows and W SymBand; dense arrays otherwise)."""
+        if self.banded:
+            return self._evaluate_banded(x, lam, order)
         prob = self.prob
         P = prob.joints(x)
         prob.nfev += 1
@@ -210,6 +247,58 @@ class _Extended:
                     if i is not None:
                         W[i, i] += lam[nl + r] / self.R
         return P, f, G, c, J, r1, r2, W
+
+    def _evaluate_banded(self, x, lam, order):
+        prob = self.prob
+        P = prob.joints(x)
+        prob.nfev += 1
+        f, Gp, Hb = objective(P, prob.d, prob.p_mpa, order, banded=True)
+        G = -Gp.ravel()
+        c, J = self.rows_sparse(P)
+        r1 = G[prob.cols] + J.tdot(lam)
+        r2 = self.residual2(c, lam)
+        W = None
+        if order == 2 and np.isfinite(f):
+            pat = self.pattern()
+            ab = pat.free_band(prob.lagrangian_band(-Hb, lam))
+            nl = prob.m
+            for r, j in enumerate(self.wall):
+                for a in (0, 1):
+                    i = pat.free[3 * j + a]
+                    if i >= 0:
+                        ab[0, i] += lam[nl + r] / self.R
+            W = SymBand(ab)
+        return P, f, G, c, J, r1, r2, W
+
+    def step(self, W, J, lam, r1, r2):
+        """The Newton step (dx, dlam) of [[W, J^T], [J, -D]], or None if singular."""
+        try:
+            if self.banded:
+                pat = self.pattern()
+                fac = pat.factor_newton(J.vals, W.ab, -self.dvec(lam))
+                if fac is None:
+                    return None
+                return pat.solve(fac, -r1, -r2)
+            n, m = W.shape[0], len(lam)
+            K = np.zeros((n + m, n + m))
+            K[:n, :n] = W
+            K[:n, n:] = J.T
+            K[n:, :n] = J
+            K[n:, n:] = -np.diag(self.dvec(lam))
+            step = sla.solve(K, -np.concatenate([r1, r2]), assume_a="sym")
+            return step[:n], step[n:]
+        except (np.linalg.LinAlgError, ValueError):
+            return None
+
+    def multipliers(self, J, Gx):
+        """Least-squares multipliers: grad g + J^T lam = 0 as nearly as it can hold."""
+        if self.banded:
+            pat = self.pattern()
+            fac = pat.factor_projection(J.vals)
+            if fac is not None:
+                return pat.solve(fac, -Gx, np.zeros(pat.m))[1]
+            J = J.dense()
+        return _lsq_multipliers(J, Gx)
 
     def violators(self, P) -> list[int]:
         rad = np.hypot(P[1:-1, 0], P[1:-1, 1])
@@ -237,17 +326,10 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
             return x, lam, Status.NON_FINITE, nit
         if np.max(np.abs(r1)) <= tol * gs and np.max(np.abs(r2), initial=0.0) <= ctol * L:
             return x, lam, Status.CONVERGED, nit
-        n, m = len(x), len(lam)
-        K = np.zeros((n + m, n + m))
-        K[:n, :n] = W
-        K[:n, n:] = J.T
-        K[n:, :n] = J
-        K[n:, n:] = -np.diag(ep.dvec(lam))
-        try:
-            step = sla.solve(K, -np.concatenate([r1, r2]), assume_a="sym")
-        except (np.linalg.LinAlgError, ValueError):
+        step = ep.step(W, J, lam, r1, r2)
+        if step is None:
             return x, lam, Status.NON_FINITE, nit
-        dx, dl = step[:n], step[n:]
+        dx, dl = step
         phi0 = merit(r1, r2)
         alpha = 1.0
         for _ in range(EXT_LINE_SEARCH_STEPS):
@@ -263,11 +345,14 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
 
 
 def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: float,
-                   ctol: float):
+                   ctol: float, linalg: str = "banded", eig: bool = False):
     """Equilibrium of ``prob`` (its held azimuth bounds as given) with the extensions, from
     joints P0 (N, 3). Returns (KKTPoint, status, iterations, wall joints, stretch energy N mm);
-    the KKTPoint's multipliers are the links', the held azimuth bounds', then the wall rows'."""
-    ep = _Extended(prob, ext)
+    the KKTPoint's multipliers are the links', the held azimuth bounds', then the wall rows';
+    its W is the Hessian of g + E_s, its J the hard rows (azimuth bounds, wall), and with
+    ``eig`` it carries the tangent eigenvalue. ``linalg``: "banded" (O(N) per iteration) or
+    "dense" (the reference)."""
+    ep = _Extended(prob, ext, banded=linalg == "banded")
     P0 = np.array(P0, dtype=float)
     if ep.R is not None:
         rad = np.hypot(P0[1:-1, 0], P0[1:-1, 1])
@@ -277,7 +362,7 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
     x = prob.pack(P0)
     _, f, G, c, J, _, _, _ = ep.evaluate(x, np.zeros(ep.m), order=1)
     gs = max(float(np.max(np.abs(G[prob.cols]))), 1e-300)
-    lam = _lsq_multipliers(J, G[prob.cols])
+    lam = ep.multipliers(J, G[prob.cols])
     if ext.compliance_mm_per_n > 0 and ext.law is None:
         # start the compliant rows from their constitutive law
         nl = prob.N - 1
@@ -312,6 +397,17 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
     D = ep.dvec(lam)
     soft = D > 0
     e_s = ep.stretch_energy(c, lam)
+    gsx = max(float(np.max(np.abs(G[prob.cols]))), 1e-300)
+    stat = float(np.max(np.abs(r1)) / gsx)
+    cres = float(np.max(np.abs(r2), initial=0.0) / prob.L)
+    if ep.banded:
+        if W is None:  # f not finite at the last point
+            W = SymBand(np.full((1, prob.n), np.nan))
+            pt = KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f - e_s, W=W,
+                          J=J, certified=False)
+            return pt, Status.NON_FINITE, total, tuple(ep.wall), e_s
+        pt = _certify_banded(ep, P, G, lam, stat, cres, f - e_s, W, J, soft, D, eig)
+        return pt, status, total, tuple(ep.wall), e_s
     if np.any(soft):
         Wp = W + J[soft].T @ (J[soft] / D[soft][:, None])
     else:
@@ -322,11 +418,44 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
         certified = Lc is not None
     else:
         certified = sla.eigvalsh(Wp)[0] > 0 if np.all(np.isfinite(Wp)) else False
-    gsx = max(float(np.max(np.abs(G[prob.cols]))), 1e-300)
-    pt = KKTPoint(P=P, G=G, lam=lam, stat=float(np.max(np.abs(r1)) / gsx),
-                  cres=float(np.max(np.abs(r2), initial=0.0) / prob.L), f=f - e_s,
-                  W=Wp, J=Jh, certified=bool(certified))
+    tmax = tangent_max_eig(Wp, Jh) if eig else None
+    pt = KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f - e_s, W=Wp, J=Jh,
+                  certified=bool(certified), tangent_max_eig=tmax)
     return pt, status, total, tuple(ep.wall), e_s
+
+
+def _certify_banded(ep: _Extended, P, G, lam, stat, cres, f, W: SymBand, J: SparseRows,
+                    soft, D, eig: bool) -> KKTPoint:
+    """The KKTPoint of the banded iteration: W + J_s^T D_s^-1 J_s (the Hessian of g + E_s) in
+    the band, certified on null(J_h) by band Cholesky factors of it + rho J_h^T J_h, and with
+    ``eig`` the tangent eigenvalue (Lanczos on banded solves, the dense form if that fails)."""
+    pat = ep.pattern()
+    hard = ~soft
+    Wp = W.ab
+    if np.any(soft):
+        Wp = Wp + pat.jtj_band(J.vals, np.where(soft, 1.0 / np.where(soft, D, 1.0), 0.0))
+    certified = False
+    if np.all(np.isfinite(Wp)):
+        if np.any(hard):
+            scale = max(float(np.max(np.abs(Wp[0]))), 1e-300)
+            JtJ = pat.jtj_band(J.vals, hard.astype(float))
+            certified = any(band_cholesky(Wp + (rho * scale) * JtJ) is not None
+                            for rho in CERTIFICATE_RHOS)
+        else:
+            certified = band_cholesky(Wp) is not None
+    sel = hard[J.rows]
+    renum = np.cumsum(hard) - 1
+    Jh = SparseRows(renum[J.rows[sel]], J.cols[sel], J.vals[sel], (int(hard.sum()), pat.n))
+    Wb = SymBand(Wp)
+    tmax = None
+    if eig:
+        if certified:
+            tmax = tangent_max_eig_banded(ep.prob, Wb, np.where(sel, J.vals, 0.0), pat,
+                                          cdiag=soft.astype(float))
+        if tmax is None:
+            tmax = tangent_max_eig(Wb, Jh)
+    return KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=Wb, J=Jh,
+                    certified=bool(certified), tangent_max_eig=tmax)
 
 
 def extension_fields(spec, prob: ChainProblem, pt: KKTPoint, ext: Extensions,

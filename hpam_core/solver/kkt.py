@@ -58,6 +58,9 @@ class KKTPoint:
     certified: bool
     # the round-off floor of stat at P (see :func:`stationarity_floor`; 0: not measured)
     stat_floor: float = 0.0
+    # the tangent eigenvalue when the method measured it itself (solver.extended: its J holds
+    # the hard rows only, not those of the problem's pattern); None: measured by the caller
+    tangent_max_eig: float | None = None
 
 
 def stationarity_floor(W, x: np.ndarray, gscale: float) -> float:

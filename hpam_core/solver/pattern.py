@@ -29,13 +29,15 @@ class KKTPattern:
     selects them from the per-row 6 (links) or 4 (bounds) candidates).
     """
 
-    def __init__(self, N: int, cols: np.ndarray, active: list[tuple[int, int]]):
+    def __init__(self, N: int, cols: np.ndarray, active: list[tuple[int, int]],
+                 wall: tuple[int, ...] = ()):
         n3 = 3 * N
         n = cols.size
         self.n = n
         self.N = N
         free = np.full(n3, -1)
         free[cols] = np.arange(n)
+        self.free = free  # full coordinate -> free index (-1: fixed)
         # ---- W: the free band, gathered from the full band (HESS_KD + 1, 3N) ----------------
         # W[q + d, q] = Hfull[c[q + d] - c[q], c[q]] where that offset is inside the full band
         qq, dd = [], []
@@ -54,8 +56,9 @@ class KKTPattern:
         d = np.concatenate(dd)
         self.w_src = (cols[q + d] - cols[q]) * n3 + cols[q]  # into the full band, flat
         self.w_dst = d * n + q  # into the free band (kd + 1, n), flat
-        # ---- J: rows 0..N-2 the links (joints k, k+1), then the held bounds ----------------
-        m = N - 1 + len(active)
+        # ---- J: rows 0..N-2 the links (joints k, k+1), then the held bounds, then the wall
+        # rows of the joints in ``wall`` (x_j, y_j: :mod:`.extended`) ------------------------
+        m = N - 1 + len(active) + len(wall)
         self.m = m
         k = np.arange(N - 1)
         link_full = np.concatenate([3 * k[:, None] + np.arange(3), 3 * (k + 1)[:, None]
@@ -68,7 +71,11 @@ class KKTPattern:
             bf = np.concatenate([3 * links[:, None] + np.arange(2),
                                  3 * (links + 1)[:, None] + np.arange(2)], axis=1)  # (nb, 4)
             full.append(bf.ravel())
-            rows.append(np.repeat(np.arange(N - 1, m), 4))
+            rows.append(np.repeat(np.arange(N - 1, N - 1 + len(active)), 4))
+        if wall:
+            wj = np.array(wall, dtype=int)
+            full.append((3 * wj[:, None] + np.arange(2)).ravel())
+            rows.append(np.repeat(np.arange(N - 1 + len(active), m), 2))
         full = np.concatenate(full)
         rows = np.concatenate(rows)
         fc = free[full]
@@ -101,7 +108,8 @@ class KKTPattern:
         # its bound) after the variables of its second joint
         key_var = (cols // 3) * 8 + cols % 3
         key_con = np.concatenate([(k + 1) * 8 + 3,
-                                  (np.array([a[0] for a in active], dtype=int) + 1) * 8 + 4])
+                                  (np.array([a[0] for a in active], dtype=int) + 1) * 8 + 4,
+                                  np.array(wall, dtype=int) * 8 + 5])
         perm = np.argsort(np.concatenate([key_var, key_con]), kind="stable")
         pos = np.empty(n + m, dtype=int)
         pos[perm] = np.arange(n + m)
@@ -129,6 +137,9 @@ class KKTPattern:
         self.proj_bw = bw_j
         self.proj_j = np.concatenate([flat(ji, jj, bw_j), flat(jj, ji, bw_j)])
         self.proj_eye = flat(pos[:n], pos[:n], bw_j)
+        # the constraint rows' diagonal (the compliance -D of elastic links, :mod:`.extended`)
+        self.kkt_c = flat(pos[n:], pos[n:], bw)
+        self.proj_c = flat(pos[n:], pos[n:], bw_j)
 
     # ---- assembly ------------------------------------------------------------------------
     def free_band(self, Hfull: np.ndarray) -> np.ndarray:
@@ -137,9 +148,12 @@ class KKTPattern:
         W[self.w_dst] = Hfull.ravel()[self.w_src]
         return W.reshape(self.kd + 1, self.n)
 
-    def jtj_band(self, jvals: np.ndarray) -> np.ndarray:
-        """J^T J in the free band (kd + 1, n) from J's nonzero values."""
+    def jtj_band(self, jvals: np.ndarray, row_weights: np.ndarray | None = None) -> np.ndarray:
+        """J^T J (J^T diag(row_weights) J) in the free band (kd + 1, n) from J's nonzero
+        values."""
         v = jvals[self.jtj_a] * jvals[self.jtj_b]
+        if row_weights is not None:
+            v = v * row_weights[self.jrows[self.jtj_a]]
         return np.bincount(self.jtj_dst, v, minlength=(self.kd + 1) * self.n).reshape(
             self.kd + 1, self.n)
 
@@ -147,19 +161,25 @@ class KKTPattern:
         lu, piv, info = dgbtrf(ab.reshape(3 * bw + 1, self.M), bw, bw, overwrite_ab=1)
         return None if info != 0 else (lu, piv, bw)
 
-    def factor_projection(self, jvals: np.ndarray):
-        """Factors of [[I, J^T], [J, 0]] (multipliers, second-order corrections), or None if
-        J J^T is singular."""
+    def factor_projection(self, jvals: np.ndarray, cdiag: np.ndarray | None = None):
+        """Factors of [[I, J^T], [J, C]] (C = diag(cdiag), default 0: multipliers,
+        second-order corrections), or None if singular."""
         ab = np.zeros((3 * self.proj_bw + 1) * self.M)
         ab[self.proj_eye] = 1.0
         ab[self.proj_j] = np.concatenate([jvals, jvals])
+        if cdiag is not None:
+            ab[self.proj_c] = cdiag
         return self._factor(ab, self.proj_bw)
 
-    def factor_newton(self, jvals: np.ndarray, Hband: np.ndarray):
-        """Factors of [[H, J^T], [J, 0]] with H in the free band (kd + 1, n), or None."""
+    def factor_newton(self, jvals: np.ndarray, Hband: np.ndarray,
+                      cdiag: np.ndarray | None = None):
+        """Factors of [[H, J^T], [J, C]] with H in the free band (kd + 1, n) and C =
+        diag(cdiag) (m,) (default 0), or None if singular."""
         ab = np.zeros((3 * self.newton_bw + 1) * self.M)
         ab[self.kkt_w] = Hband.ravel()[self.kkt_w_src]
         ab[self.kkt_j] = np.concatenate([jvals, jvals])
+        if cdiag is not None:
+            ab[self.kkt_c] = cdiag
         return self._factor(ab, self.newton_bw)
 
     def solve(self, factors, top: np.ndarray, bottom: np.ndarray):
@@ -175,10 +195,12 @@ class KKTPattern:
 
 
 @functools.lru_cache(maxsize=128)
-def kkt_pattern(N: int, planar: bool, free_h: bool, active: tuple) -> KKTPattern:
+def kkt_pattern(N: int, planar: bool, free_h: bool, active: tuple,
+                wall: tuple = ()) -> KKTPattern:
     """The (cached, read-only) pattern of a chain of N joints; ``planar``: alpha = 0 (no y
-    variables), ``free_h``: z_N is a variable, ``active``: the held bounds (link, side)."""
+    variables), ``free_h``: z_N is a variable, ``active``: the held bounds (link, side),
+    ``wall``: the joints held on a pipe's wall (:mod:`.extended`)."""
     cols = [c for c in range(3, 3 * (N - 1)) if not (planar and c % 3 == 1)]
     if free_h:
         cols.append(3 * (N - 1) + 2)
-    return KKTPattern(N, np.array(cols), list(active))
+    return KKTPattern(N, np.array(cols), list(active), tuple(wall))

@@ -182,3 +182,43 @@ def test_sensitivities_refuse_the_confined_model():
     r = solve(d, 50, options={"pipe_radius_mm": d.r_mm + 2.0})
     with pytest.raises(ValueError, match="unconfined"):
         sensitivities(r)
+
+
+# ---- the banded extended iteration (issue 24: the dense one took > 120 s CPU per sweep at
+# N ~ 250) against the dense reference ---------------------------------------------------------
+@pytest.mark.parametrize("law,pipe,eps", [
+    ("linear", None, None), ("linear", None, 0.0), ("superelastic", None, 0.1),
+    ("linear", 30.0, None), ("superelastic", 30.0, 0.1), ("inextensible", 30.0, 0.1)])
+def test_banded_extended_solve_equals_the_dense_reference(law, pipe, eps):
+    from hpam_core import ModelSpec
+    from hpam_core.fiber import fiber_law_from_dict
+
+    spec = ModelSpec(preset("table1-a60").with_(n_joints=30), fiber_law_from_dict({"law": law}),
+                     pipe_radius_mm=pipe)
+    a = _quiet_solve(spec, 50, eps=eps, options={"eig": True})
+    b = _quiet_solve(spec, 50, eps=eps, options={"eig": True, "linalg": "dense"})
+    assert a.success and b.success
+    assert a.nit == b.nit
+    assert np.max(np.abs(a.joints - b.joints)) < 1e-9 * spec.design.r_mm
+    assert a.force_n == pytest.approx(b.force_n, rel=1e-9, abs=1e-9)
+    assert a.fiber_stress_mpa == pytest.approx(b.fiber_stress_mpa, rel=1e-9)
+    assert a.tangent_max_eig == pytest.approx(b.tangent_max_eig, rel=1e-6)
+    if pipe is not None:
+        assert a.wall_joints == b.wall_joints and a.wall_joints
+        assert a.wall_force_n == pytest.approx(b.wall_force_n, rel=1e-9)
+
+
+def test_the_extended_iteration_is_banded():
+    # O(N) storage and work: the Hessian it certifies is a band, the hard rows sparse
+    from hpam_core.solver.banded import SparseRows, SymBand
+    from hpam_core.solver.extended import Extensions, solve_extended
+    from hpam_core.solver.problem import ChainProblem
+
+    d = preset("table1-a60").with_(n_joints=120)
+    free = solve(d, 50.0)
+    prob = ChainProblem(d, 50.0, None)
+    pt, status, *_ = solve_extended(prob, free.joints, Extensions(link_compliance(d), 30.0),
+                                    1e-9, 1e-9)
+    assert status == 0 and pt.certified
+    assert isinstance(pt.W, SymBand) and pt.W.ab.shape[0] < 12
+    assert isinstance(pt.J, SparseRows)
