@@ -69,6 +69,10 @@ def parse(argv):
                     help="incremental actions (hpam_robot.learning.incremental): the policy "
                          "moves the normalised command by STEP * a per step (training and "
                          "evaluation); default: absolute commands")
+    ap.add_argument("--train-episode-steps", type=int, default=None, metavar="N",
+                    help="time limit of the training episodes (default: the env's, 100 steps = 2 s):"
+                         " shorter ones draw more targets per env step (the arm settles in "
+                         "~0.3 s); the evaluation keeps the env's")
     ap.add_argument("--eval-episodes", type=int, default=50)
     ap.add_argument("--baseline-levels", type=int, default=4,
                     help="grid levels per muscle of the ReachController's steady map (0: skip)")
@@ -144,7 +148,9 @@ def main(argv=None) -> int:
     runs.write_json(run / "config.json", {
         "script": "examples/train_arm.py", "argv": sys.argv[1:] if argv is None else argv,
         "args": vars(args), "env_id": ENV_ID, "env_kwargs": train_kwargs,
-        "max_episode_steps": steps_per_episode, "algo": args.algo, "hyperparameters": hp,
+        "max_episode_steps": steps_per_episode,
+        "train_episode_steps": args.train_episode_steps or steps_per_episode,
+        "algo": args.algo, "hyperparameters": hp,
         "incremental_step": args.incremental,
         "seeds": seeds, "success_mm": SUCCESS_MM,
         "evaluation": EvalSpec(ENV_ID, env_kwargs, (), args.incremental, steps_per_episode,
@@ -153,8 +159,11 @@ def main(argv=None) -> int:
                      "torch": torch.__version__, "gymnasium": gym.__version__,
                      "python": platform.python_version()}})
 
+    vec_kwargs = dict(env_kwargs)
+    if args.train_episode_steps is not None:
+        vec_kwargs["max_episode_steps"] = args.train_episode_steps
     venv, mode = make_training_vec(ENV_ID, args.envs, num_threads=args.threads,
-                                   randomize=randomize, **env_kwargs)
+                                   randomize=randomize, **vec_kwargs)
     if args.incremental is not None:
         venv = VectorIncrementalAction(venv, args.incremental)
     print(f"{args.algo} on {ENV_ID} ({args.segments} segments, {steps_per_episode} steps per "

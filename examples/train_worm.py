@@ -89,6 +89,11 @@ def parse(argv):
     ap.add_argument("--sde-freq", type=int, default=-1,
                     help="resample the gSDE noise every this many steps (-1: once per rollout)")
     ap.add_argument("--net", type=str, default="64,64", help="hidden layer sizes")
+    ap.add_argument("--air-warmup", type=int, default=0, metavar="STEPS",
+                    help="Worm-v2: train with the air cost ramped from 0 to the env's "
+                         "air_cost_weight over the first STEPS env steps (a curriculum: random "
+                         "commands otherwise learn to draw no air before a gait is found); the "
+                         "evaluation is on the env's own reward; 0: no ramp")
     ap.add_argument("--eval-randomized", action=argparse.BooleanOptionalAction, default=True,
                     help="also evaluate PPO and the hand-made gait under randomised physics")
     ap.add_argument("--checkpoint-min", type=float, default=5.0)
@@ -181,7 +186,7 @@ def main(argv=None) -> int:
     from hpam_robot.learning.baselines import make_gait_vec
     from hpam_robot.learning.clock import VectorClockObservation, check_periods
     from hpam_robot.learning.evaluation import DEFAULT_RANDOMIZE, EvalSpec
-    from hpam_robot.learning.sb3_train import evaluate_policy_fn, save_policy, train
+    from hpam_robot.learning.sb3_train import evaluate_policy_fn, ramp_attr, save_policy, train
     from hpam_robot.learning.sb3_vec import make_training_vec
 
     torch.set_num_threads(args.threads)  # the learner on as many threads as the env's
@@ -212,7 +217,7 @@ def main(argv=None) -> int:
     config = {"script": "examples/train_worm.py", "argv": sys.argv[1:] if argv is None else argv,
               "args": vars(args), "env_id": ENV_ID, "train_env_id": args.train_env,
               "train_env_kwargs": train_kwargs, "eval_env_kwargs": env_kwargs,
-              "clock_periods_s": list(clock),
+              "clock_periods_s": list(clock), "air_warmup_env_steps": args.air_warmup,
               "max_episode_steps": steps_per_episode, "algo": "PPO", "ppo": ppo, "seeds": seeds,
               "evaluation": EvalSpec(ENV_ID, env_kwargs, clock, None, steps_per_episode,
                                      eval_ranges).to_dict(),  # what examples/eval_policy.py reads
@@ -230,9 +235,15 @@ def main(argv=None) -> int:
           f"{clock or 'none'}), evaluated on {ENV_ID}'s defaults; "
           f"{args.envs} envs ({mode}), budget {args.minutes} min / {args.steps} steps, "
           f"seed {args.seed} -> {run}", flush=True)
+    on_step = None
+    if args.air_warmup > 0:
+        weight = venv.unwrapped.envs[0].unwrapped.air_cost_weight  # the env's own
+        on_step = ramp_attr("air_cost_weight", weight, args.air_warmup)
+        print(f"air cost ramped 0 -> {weight:g} mm/NL over {args.air_warmup} env steps",
+              flush=True)
     model, vecnorm, adapter, timing = train(
         "PPO", venv, run_dir=run, seed=args.seed, minutes=args.minutes, steps=args.steps,
-        checkpoint_min=args.checkpoint_min, algo_kwargs=ppo)
+        checkpoint_min=args.checkpoint_min, algo_kwargs=ppo, on_step=on_step)
     save_policy(model, vecnorm, run)
     runs.write_json(run / "timing.json", timing)
     runs.write_csv(run / "curve.csv", runs.CURVE_COLUMNS,

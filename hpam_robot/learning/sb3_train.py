@@ -17,7 +17,7 @@ from hpam_core.atomic import atomic_target
 from . import RL_INSTALL_HINT
 from .sb3_vec import to_sb3
 
-__all__ = ["evaluate_policy_fn", "require_sb3", "save_policy", "train"]
+__all__ = ["evaluate_policy_fn", "ramp_attr", "require_sb3", "save_policy", "train"]
 
 
 def require_sb3(prog: str) -> bool:
@@ -53,10 +53,13 @@ def save_policy(model, vecnorm, directory: Path, stem: str = "policy") -> Path:
 
 def train(algo: str, venv, *, run_dir: Path, seed: int, minutes: float | None,
           steps: int | None, checkpoint_min: float, algo_kwargs: dict,
-          progress_s: float = 30.0, log=print):
+          progress_s: float = 30.0, log=print, on_step=None):
     """Train ``algo`` ("PPO" or "SAC") on the Gymnasium vector env ``venv`` (through
     :func:`~hpam_robot.learning.sb3_vec.to_sb3` and ``VecNormalize``: observations normalised,
     rewards scaled) until ``steps`` env steps or ``minutes`` of wall time, whichever comes first.
+
+    ``on_step(env_steps, adapter)``, if given, is called after every vector-env step (a schedule
+    of the training env's parameters, e.g. :func:`ramp_attr`).
 
     Returns ``(model, vecnorm, adapter, timing)``; ``timing`` has the env steps, the wall time of
     the training, the time spent in the env (stepping and resetting) and the rest (the learner:
@@ -80,9 +83,13 @@ def train(algo: str, venv, *, run_dir: Path, seed: int, minutes: float | None,
             self.next_log = progress_s
             self.next_ckpt = 60.0 * checkpoint_min
             self.env_time0 = adapter.env_time_s
+            if on_step is not None:
+                on_step(adapter.env_steps, adapter)
 
         def _on_step(self) -> bool:
             t = time.perf_counter() - self.t0
+            if on_step is not None:
+                on_step(adapter.env_steps, adapter)
             if t >= self.next_log:
                 self.next_log = (t // progress_s + 1) * progress_s  # one line per period
                 eps = adapter.episodes[-20:]
@@ -111,6 +118,27 @@ def train(algo: str, venv, *, run_dir: Path, seed: int, minutes: float | None,
               "steps_per_s_env_only": adapter.env_steps / max(env_s, 1e-9),
               "num_envs": adapter.num_envs}
     return model, vecnorm, adapter, timing
+
+
+def ramp_attr(name: str, final: float, over_steps: int, start: float = 0.0):
+    """An ``on_step`` schedule for :func:`train`: sets the attribute ``name`` of every sub-env
+    to ``start + (final - start) * min(1, env_steps / over_steps)`` (a curriculum: e.g. Worm-v2's
+    ``air_cost_weight`` from 0 to its value, so that early random commands are not taught to
+    stop drawing air before any gait is found). Writes only when the value changes by more than
+    0.1 % of the range; returns the callable (its ``value`` attribute: the last value set)."""
+    if not (isinstance(over_steps, (int, np.integer)) and over_steps >= 1):
+        raise ValueError(f"over_steps must be an integer >= 1, got {over_steps!r}")
+    tol = 1e-3 * abs(final - start)
+
+    def on_step(env_steps: int, adapter) -> None:
+        v = start + (final - start) * min(1.0, env_steps / over_steps)
+        if on_step.value is None or abs(v - on_step.value) > tol or \
+                (v == final and on_step.value != final):
+            adapter.set_attr(name, v)
+            on_step.value = v
+
+    on_step.value = None
+    return on_step
 
 
 def evaluate_policy_fn(model, vecnorm):

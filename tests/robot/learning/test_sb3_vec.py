@@ -122,3 +122,34 @@ def test_training_runs_native_unless_randomised():
     taus = {float(e.unwrapped.physics["valve_tau_s"]) for e in venv.envs}
     assert len(taus) == 2 and all(0.02 <= t <= 0.08 for t in taus)
     venv.close()
+
+
+def test_ramp_attr_schedules_the_sub_envs_attribute():
+    """The curriculum hook of sb3_train.train: a linear ramp written to every sub-env (through
+    the adapter, under an observation wrapper), and Worm-v2's reward follows the weight."""
+    from hpam_robot.learning.clock import VectorClockObservation
+    from hpam_robot.learning.sb3_train import ramp_attr
+
+    native = gym.make_vec("hpam/Worm-v2", num_envs=2, vectorization_mode="vector_entry_point",
+                          num_threads=1, n_segments=2)
+    adapter = GymToSB3VecEnv(VectorClockObservation(native, (1.0,)))
+    ramp = ramp_attr("air_cost_weight", 5.0, over_steps=100)
+    weights = lambda: [e.air_cost_weight for e in native.unwrapped.envs]
+    ramp(0, adapter)
+    assert weights() == [0.0, 0.0]
+    ramp(25, adapter)
+    assert weights() == [1.25, 1.25]
+    ramp(250, adapter)
+    assert weights() == [5.0, 5.0] and ramp.value == 5.0
+    adapter.seed(0)
+    adapter.reset()
+    for w in (0.0, 5.0):
+        adapter.set_attr("air_cost_weight", w)
+        _, r, _, infos = adapter.step(np.ones((2, 2), dtype=np.float32))  # fill: air drawn
+        for i in range(2):
+            assert infos[i]["air_nl"] > 0.0
+            np.testing.assert_allclose(r[i], infos[i]["reward_forward"]
+                                       - w * infos[i]["air_nl"], rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="over_steps"):
+        ramp_attr("air_cost_weight", 5.0, over_steps=0)
+    adapter.close()
