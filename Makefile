@@ -38,7 +38,7 @@ bench: $(STAMP)
 # dt 2e-4 s with a 1 s sin/cos clock and gSDE, evaluated on Worm-v0's defaults (randomised: the
 # valve range 0.04..0.07 s in training, the stability guard refuses 0.035 s at 2e-4 s). Arm: PPO
 # with incremental actions on Arm-v0.
-WORM_RL := --minutes 30 --threads 1 --train-env hpam/Worm-v1 --train-timestep 2e-4 --clock 1.0 \
+WORM_RL := --minutes 30 --threads 1 --env hpam/Worm-v0 --train-env hpam/Worm-v1 --train-timestep 2e-4 --clock 1.0 \
 	--sde --log-std-init -1
 ARM_RL := --env hpam/Arm-v0 --minutes 30 --threads 1 --incremental 0.1 --log-std-init -0.5
 bench-rl: $(STAMP)

@@ -1,4 +1,4 @@
-"""Reaching with hpam/Arm-v1: CEM over constant pressure commands for one target, on a vector env.
+"""Reaching with hpam/Arm-v2: CEM over constant pressure commands for one target, on a vector env.
 
 A reachable target is drawn by the env itself (``target_sampling="reachable"``: random pressures,
 settled). The policy is a constant action (one pressure per muscle, held all episode); the
@@ -24,7 +24,7 @@ sys.path.insert(0, str(ROOT))
 import gymnasium as gym
 import numpy as np
 
-import hpam_robot  # noqa: F401  (registers hpam/Arm-v1)
+import hpam_robot  # noqa: F401  (registers hpam/Arm-v2)
 from hpam_robot.envs.arm_v0 import DEFAULT_CONTROL_PERIOD_S
 
 
@@ -61,19 +61,19 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     kw = {"n_segments": args.segments,
           "max_episode_steps": round(args.seconds / DEFAULT_CONTROL_PERIOD_S)}
-    probe = gym.make("hpam/Arm-v1", **kw)
+    probe = gym.make("hpam/Arm-v2", **kw)
     _, info = probe.reset(seed=args.seed)
     target = info["target_m"]
     n = probe.action_space.shape[0]
     probe.close()
     cls = gym.vector.SyncVectorEnv if args.sync else gym.vector.AsyncVectorEnv
-    venv = cls([lambda: gym.make("hpam/Arm-v1", **kw)] * args.envs)
+    venv = cls([lambda: gym.make("hpam/Arm-v2", **kw)] * args.envs)
     rng = np.random.default_rng(args.seed)
     mean, std = np.full(n, -0.7), np.full(n, 0.6)  # start near vented: targets are sparse
     best = (-np.inf, None, None)
     first = None
     t0 = time.perf_counter()
-    print(f"Arm-v1, {args.segments} segments ({n} muscles), target "
+    print(f"Arm-v2, {args.segments} segments ({n} muscles), target "
           f"{np.round(1000 * target, 1)} mm, {args.seconds:g} s episodes")
     print(f"{'gen':>3} {'best return':>12} {'mean return':>12} {'best final distance':>20}")
     try:

@@ -1,4 +1,4 @@
-"""Train PPO or SAC (stable-baselines3) on hpam/Arm-v1's (or v0's) reaching and evaluate it beside the
+"""Train PPO or SAC (stable-baselines3) on hpam/Arm-v2's (or v0's, v1's) reaching and evaluate it beside the
 ``ReachController`` (fitted steady map + closed-loop Jacobian steps) on held-out targets.
 
 Needs the optional extra ``rl`` (``.venv/bin/pip install -e '.[rl]'``); without it the script
@@ -35,7 +35,9 @@ sys.path.insert(0, str(ROOT))
 
 import numpy as np
 
-ENV_IDS = ("hpam/Arm-v1", "hpam/Arm-v0", "hpam/Arm-v2")  # v1 the default; v2: faithful physics
+# v2 the default (the newest: faithful physics); an older one is made on purpose, without
+# Gymnasium's "out of date" warning (hpam_robot.envs.make): the measured settings train on v0
+ENV_IDS = ("hpam/Arm-v2", "hpam/Arm-v1", "hpam/Arm-v0")
 EVAL_SEED0 = 20_000  # held-out episodes: seeds EVAL_SEED0 + i
 SUCCESS_MM = 5.0
 RANDOMIZE = {"valve_tau_s": (0.035, 0.07), "payload_kg": (0.0, 0.02)}
@@ -114,6 +116,7 @@ def main(argv=None) -> int:
     import hpam_robot  # noqa: F401
     from hpam_robot.control.arm_control import ReachController, SteadyMap
     from hpam_robot.envs import MAX_EPISODE_STEPS
+    from hpam_robot.envs import make as make_env
     from hpam_robot.learning import runs
     from hpam_robot.learning.evaluation import DEFAULT_RANDOMIZE, EvalSpec
     from hpam_robot.learning.incremental import IncrementalAction, VectorIncrementalAction
@@ -192,7 +195,7 @@ def main(argv=None) -> int:
     for label, kw in (("default physics", env_kwargs),
                       ("randomized physics", dict(env_kwargs, randomize=eval_ranges))):
         def make(kw=kw):
-            e = gym.make(ENV_ID, **kw)
+            e = make_env(ENV_ID, **kw)
             return IncrementalAction(e, args.incremental) if args.incremental is not None else e
         env = make()
         res = []

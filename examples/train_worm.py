@@ -1,4 +1,4 @@
-"""Train PPO (stable-baselines3) on hpam/Worm-v0 (or ``--env`` v1, v2) and evaluate it beside the hand-made gait and the
+"""Train PPO (stable-baselines3) on hpam/Worm-v2 (or ``--env`` v0, v1) and evaluate it beside the hand-made gait and the
 CEM gait search, on held-out seeds.
 
 Needs the optional extra ``rl`` (``.venv/bin/pip install -e '.[rl]'``); without it the script
@@ -15,13 +15,16 @@ recording (``hpam replay <out>/eval.rrd``).
 
 Training may run on another env than the evaluation's (``--train-env hpam/Worm-v1
 --train-timestep 2e-4``: 2 pads, twice the timestep, ~3x the steps per CPU second); the
-evaluation is on ``--env``'s default episode and physics (hpam/Worm-v0 by default; the
-evaluation env is also the default training env). ``--clock`` appends sin/cos
+evaluation is on ``--env``'s default episode and physics (hpam/Worm-v2, the newest, by default;
+the evaluation env is also the default training env; the measured settings below evaluate on
+Worm-v0 on purpose, the env the committed policies were judged on). ``--env``/``--train-env``
+given an older version make it without Gymnasium's "out of date" warning
+(:func:`hpam_robot.envs.make`). ``--clock`` appends sin/cos
 of the env time to the observation (:mod:`hpam_robot.learning.clock`), at training and
 evaluation alike. The measured settings (README, ``make bench-rl``)::
 
-    .venv/bin/python examples/train_worm.py --minutes 30 --threads 1 --train-env hpam/Worm-v1
-        --train-timestep 2e-4 --clock 1.0 --sde --log-std-init -1
+    .venv/bin/python examples/train_worm.py --minutes 30 --threads 1 --env hpam/Worm-v0
+        --train-env hpam/Worm-v1 --train-timestep 2e-4 --clock 1.0 --sde --log-std-init -1
         [--randomize --train-valve-tau 0.04 0.07] [--seed 0] [--eval-seeds 10] [--out runs/worm]
 """
 
@@ -40,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
 
-ENV_ID = "hpam/Worm-v0"  # the default evaluation env (--env), on its default episode and physics
+ENV_ID = "hpam/Worm-v2"  # the default evaluation env (--env), on its default episode and physics
 TRAIN_ENVS = ("hpam/Worm-v0", "hpam/Worm-v1", "hpam/Worm-v2")
 EVAL_SEED0 = 10_000  # held-out seeds: EVAL_SEED0 + i (training resets use seed + i, i < envs)
 RANDOMIZE = {"friction": (0.45, 0.75), "floor_friction": (0.45, 0.75),
@@ -133,13 +136,12 @@ def evaluate(policies: dict, seeds, env_kwargs: dict, clock: tuple = (),
     """Every policy on every held-out seed, on fresh single ``env_id`` envs, with the training's
     clock features in the observation if ``clock`` (periods, s) is given (``rrd``: record the
     first policy's first episode)."""
-    import gymnasium as gym
-
+    from hpam_robot.envs import make as make_env
     from hpam_robot.learning.clock import ClockObservation
     from hpam_robot.recording import RecordRerun
 
     def make():
-        e = gym.make(env_id, **env_kwargs)
+        e = make_env(env_id, **env_kwargs)
         return ClockObservation(e, clock) if clock else e
 
     out = {}
@@ -182,6 +184,7 @@ def main(argv=None) -> int:
 
     import hpam_robot
     from hpam_robot.envs import MAX_EPISODE_STEPS
+    from hpam_robot.envs import make as make_env
     from hpam_robot.learning import runs
     from hpam_robot.learning.baselines import make_gait_vec
     from hpam_robot.learning.clock import VectorClockObservation, check_periods
@@ -257,7 +260,7 @@ def main(argv=None) -> int:
 
     # ---- baselines and evaluation -------------------------------------------------------------
     policy = evaluate_policy_fn(model, vecnorm)
-    probe = gym.make(ENV_ID, **env_kwargs).unwrapped
+    probe = make_env(ENV_ID, **env_kwargs).unwrapped
     n, pmax = probe.n, probe.p_kpa_max
     probe.close()
     policies = {"PPO": lambda obs, info: policy(obs),

@@ -5,8 +5,10 @@ stable-baselines3 is an optional extra, not a dependency: install it with
 (The full training, with a run directory and baselines: ``examples/train_worm.py``.)
 
 Observations are normalised with ``VecNormalize`` (the raw ones mix m, m/s and kPa); training
-runs ``--envs`` worker processes (``SubprocVecEnv``; the env id ``hpam_robot.envs:hpam/Worm-v0``
-makes each worker import and register the envs itself). The deterministic policy is then
+runs ``--envs`` worker processes (``SubprocVecEnv``; the env is made by
+``functools.partial(hpam_robot.envs.make, "hpam/Worm-v0")``, pickled by reference, so each worker
+imports and registers the envs itself; Worm-v0 on purpose, the env of ``worm_baseline.py``'s
+figures, made without Gymnasium's "out of date" warning). The deterministic policy is then
 evaluated for one episode next to the baseline gait of ``examples/worm_baseline.py``. (Not run
 in this project's CI: stable-baselines3 is not installed there.) PPO needs
 far more than the default budget to crawl well: the default is a smoke run (minutes on 2 cores).
@@ -18,6 +20,7 @@ far more than the default budget to crawl well: the default is a smoke run (minu
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 from pathlib import Path
@@ -26,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-ENV_ID = "hpam_robot.envs:hpam/Worm-v0"
+ENV_ID = "hpam/Worm-v0"  # an older version on purpose (the docstring)
 
 
 def main(argv=None) -> int:
@@ -55,7 +58,8 @@ def main(argv=None) -> int:
 
     kw = {"n_segments": args.segments,
           "max_episode_steps": round(args.seconds / DEFAULT_CONTROL_PERIOD_S)}
-    venv = make_vec_env(ENV_ID, n_envs=args.envs, seed=args.seed, env_kwargs=kw,
+    make_worm = functools.partial(make, ENV_ID)  # SB3 calls it with env_kwargs
+    venv = make_vec_env(make_worm, n_envs=args.envs, seed=args.seed, env_kwargs=kw,
                         vec_env_cls=SubprocVecEnv if args.envs > 1 else None)
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True)
     model = PPO("MlpPolicy", venv, n_steps=512, batch_size=64,
@@ -71,7 +75,7 @@ def main(argv=None) -> int:
                            ObsNormalization.from_vecnormalize(venv))  # JSON, not a pickle
 
     # evaluation: one deterministic episode with the training normalisation, raw rewards
-    ev = make_vec_env(ENV_ID, n_envs=1, seed=args.seed, env_kwargs=kw)
+    ev = make_vec_env(make_worm, n_envs=1, seed=args.seed, env_kwargs=kw)
     ev = VecNormalize(ev, training=False, norm_obs=True, norm_reward=False)
     ev.obs_rms = venv.obs_rms
     obs = ev.reset()
@@ -83,7 +87,7 @@ def main(argv=None) -> int:
         done = bool(dones[0])
     ev.close()
     venv.close()
-    base = run_episode(make("hpam/Worm-v0", **kw), BASELINE, seed=args.seed)
+    base = run_episode(make(ENV_ID, **kw), BASELINE, seed=args.seed)
     print(f"PPO: {args.timesteps} steps on {args.envs} envs in {train_s:.0f} s")
     print(f"PPO return       {ppo_return:10.2f}")
     print(f"baseline return  {base['return']:10.2f}")

@@ -38,6 +38,9 @@ from hpam_robot.learning.baselines import cem, evaluate_gaits, make_gait_vec, to
 
 
 def make_vec(n_envs: int, sync: bool, **env_kwargs) -> gym.vector.VectorEnv:
+    # Worm-v0 on purpose: the env of the baseline's and the README's figures, and made in a
+    # fraction of a second (Worm-v2 solves its table in its pipe first: ~30 s on a fresh cache);
+    # made without Gymnasium's "out of date" warning (make_gait_vec: hpam_robot.envs.make)
     return make_gait_vec(n_envs, sync, "hpam/Worm-v0", **env_kwargs)
 
 

@@ -52,6 +52,9 @@ def test_example_runs(script, args, says, writes, tmp_path):
     r = _run(script, args, tmp_path)
     assert r.returncode == 0, r.stderr[-2000:]
     assert says in r.stdout, r.stdout[-2000:]
+    # an example makes the newest env, or an older one on purpose through hpam_robot.envs.make:
+    # on main worm_search, arm_env_reach and eval_policy printed Gymnasium's "out of date"
+    assert "out of date" not in r.stderr, r.stderr[-2000:]
     if writes is not None:
         assert (tmp_path / writes).stat().st_size > 0
 

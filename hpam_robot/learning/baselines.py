@@ -11,7 +11,8 @@
 
 A gait is a policy of the evaluation through :func:`gait_policy` (``act(obs, info)``, open loop in
 ``info["time_s"]``). Works on any hpam worm env id (v0, v1, v2): the envs are built by
-``gymnasium.make(env_id, **env_kwargs)``.
+``hpam_robot.envs.make(env_id, **env_kwargs)`` (Gymnasium's make, without its "out of date"
+warning for an older version given on purpose); the default is the newest, Worm-v2.
 """
 
 from __future__ import annotations
@@ -58,10 +59,13 @@ def to_params(g: TravellingWave, p_kpa_max: float) -> np.ndarray:
     return np.array([math.log(g.period_s), g.phase_lag, g.duty, g.pressure_kpa / p_kpa_max])
 
 
-def make_gait_vec(n_envs: int, sync: bool = True, env_id: str = "hpam/Worm-v0",
+def make_gait_vec(n_envs: int, sync: bool = True, env_id: str = "hpam/Worm-v2",
                   **env_kwargs) -> gym.vector.VectorEnv:
-    """A Sync (or Async) vector env of ``n_envs`` single envs ``gymnasium.make(env_id, ...)``."""
-    fns = [lambda: gym.make(env_id, **env_kwargs)] * n_envs
+    """A Sync (or Async) vector env of ``n_envs`` single envs ``make(env_id, ...)``
+    (:func:`hpam_robot.envs.make`: an older version given on purpose does not warn)."""
+    from hpam_robot.envs import make
+
+    fns = [lambda: make(env_id, **env_kwargs)] * n_envs
     return (gym.vector.SyncVectorEnv if sync else gym.vector.AsyncVectorEnv)(fns)
 
 

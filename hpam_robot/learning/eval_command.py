@@ -167,10 +167,8 @@ def main(argv=None) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    import gymnasium as gym
-
-    import hpam_robot  # noqa: F401
     from hpam_core.atomic import check_dir_target
+    from hpam_robot.envs import make
     from hpam_robot.learning import runs
     from hpam_robot.learning.baselines import HAND_MADE, gait_policy
     from hpam_robot.learning.evaluation import (
@@ -227,7 +225,7 @@ def run(args: argparse.Namespace) -> int:
                                     timing.get("env_steps"), note))
     cem_info = None
     if kind == "worm" and not args.no_baselines:
-        probe = gym.make(spec.env_id, **spec.env_kwargs).unwrapped
+        probe = make(spec.env_id, **spec.env_kwargs).unwrapped  # the run's env (v0 too)
         n, pmax = probe.n, probe.p_kpa_max
         probe.close()
         candidates.append(Candidate("TravellingWave (hand-made)", gait_policy(HAND_MADE, n, pmax),

@@ -107,9 +107,7 @@ class EvalSpec:
 
     def make_env(self, randomize: Mapping | None = None, max_episode_steps: int | None = None):
         """A fresh env with the policy's wrappers (clock, incremental actions)."""
-        import gymnasium as gym
-
-        import hpam_robot  # noqa: F401  (registers the envs)
+        from hpam_robot.envs import make
 
         from .clock import ClockObservation
         from .incremental import IncrementalAction
@@ -120,7 +118,9 @@ class EvalSpec:
         steps = max_episode_steps or self.max_episode_steps
         if steps is not None:
             kw["max_episode_steps"] = int(steps)
-        env = gym.make(self.env_id, **kw)
+        # the run's own env, an older version on purpose (the committed v0 policies are judged
+        # on v0): made without Gymnasium's "out of date" warning (hpam_robot.envs.make)
+        env = make(self.env_id, **kw)
         if self.clock_periods_s:
             env = ClockObservation(env, self.clock_periods_s)
         if self.incremental_step is not None:

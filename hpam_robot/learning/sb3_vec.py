@@ -237,12 +237,14 @@ def make_training_vec(env_id: str, num_envs: int, *, num_threads: int = 1,
 
     The native ``mujoco.batch`` vector env (``num_threads`` threads) unless ``randomize`` is
     given: its worlds share one model, so it refuses per-episode physics, and randomised training
-    runs on a ``SyncVectorEnv``. Returns ``(venv, mode)``."""
-    import gymnasium as gym
+    runs on a ``SyncVectorEnv``. ``env_id`` is the caller's choice, an older version too
+    (made without Gymnasium's "out of date" warning: :func:`hpam_robot.envs.make_vec`).
+    Returns ``(venv, mode)``."""
+    from hpam_robot.envs import make_vec
 
     if randomize:
         mode, kw = "sync", {"randomize": randomize}
     else:
         mode, kw = "vector_entry_point", {"num_threads": num_threads}
-    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode=mode, **kw,
-                        **env_kwargs), mode
+    return make_vec(env_id, num_envs=num_envs, vectorization_mode=mode, **kw,
+                    **env_kwargs), mode
