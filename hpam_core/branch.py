@@ -203,6 +203,47 @@ def _reached_from(design, p_kpa, last: SolveResult, target: SolveResult, method,
     return True
 
 
+# Elastic fibers: the walk from rest starts at the relaxed height itself, from the relaxed
+# shape (the equilibrium at p = 0), and reaches EPS_RESOLVED in REST_STEPS steps of u x 2.
+REST_STEPS = 6
+
+
+def _from_relaxed(spec: ModelSpec, p_kpa: float, method: str, options):
+    """The branch from rest of an extensible fiber law up to EPS_RESOLVED: eps = 0 solved from
+    the relaxed shape, then heights at u = sqrt(eps) doubling to sqrt(EPS_RESOLVED), each warm.
+    A cold solve near rest can land on another branch: h/r 22.3, alpha 86, t 2.4 mm, 3e-5 kPa,
+    N 22, elastic fibers: F = 5.2 N at eps 0 with f 0.27 N mm below the relaxed state's (the
+    rubber buckled inward on stretched fibers), while from the relaxed shape F = 8e-6 N there
+    and F < 0 from eps ~1e-9 on (the fibers' axial stiffness, ~1.6e4 N per unit eps, against a
+    pull of p A). Returns the NO_CONTRACTION result when F <= 0 before EPS_RESOLVED (the
+    fibers then go into compression; a string would go slack instead, and the rubber alone
+    resists: F <= 0 either way, and eps_max, the first zero of F, is below the resolution);
+    (the result at EPS_RESOLVED, iterations) when F > 0 all the way; None when a step fails
+    (the caller probes cold, as for inextensible fibers)."""
+    d = spec.design
+    h_max = d.h_max_mm
+    r = solve(spec, p_kpa, eps=0.0, x0=d.relaxed_joints(), method=method, options=options)
+    nit = r.nit
+    if not r.success:
+        return None
+    if r.force_n <= 0.0:
+        return no_contraction(spec, p_kpa, nit)
+    prev = [(h_max, r.joints)]
+    u1 = math.sqrt(EPS_RESOLVED)
+    for k in range(REST_STEPS, -1, -1):
+        u = u1 / 2.0**k
+        h = h_max * (1.0 - u * u)
+        r = solve(spec, p_kpa, h, x0=extrapolate(prev, h, h_max), method=method,
+                  options=warm_options(spec, options, method))
+        nit += r.nit
+        if not r.success:
+            return None
+        if r.force_n <= 0.0:
+            return no_contraction(spec, p_kpa, nit)
+        prev = (prev + [(h, r.joints)])[-3:]
+    return r, nit
+
+
 def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton",
                     options: dict | None = None) -> SolveResult:
     """The maximum contraction on the branch from rest, by continuation in u = sqrt(eps) from
@@ -224,7 +265,17 @@ def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton
     # from EPS_RESOLVED up: u doubles (at most U_STEP a step), each solve warm-started from
     # the previous ones, until F <= 0
     u = math.sqrt(EPS_RESOLVED)
-    r = at(u, [], by_pressure=True)  # the probe that decides NO_CONTRACTION
+    if design.fiber.extensible:
+        r = _from_relaxed(design, p_kpa, method, options)
+        if isinstance(r, SolveResult):
+            return r  # F <= 0 below EPS_RESOLVED
+        if r is None:
+            r = at(u, [], by_pressure=True)
+        else:
+            nit += r[1]
+            r = r[0]
+    else:
+        r = at(u, [], by_pressure=True)  # the probe that decides NO_CONTRACTION
     while r is None and (u + U_STEP) ** 2 < EPS_CEILING:  # no start near rest: further up
         u = min(2.0 * u, u + U_STEP)
         r = at(u, [])

@@ -53,7 +53,7 @@ from ..energy import objective
 from ..fiber import FIBER_STRENGTH_MPA, LinearElastic, Superelastic  # noqa: F401 (re-export)
 from .banded import SparseRows, SymBand, band_cholesky, tangent_max_eig_banded
 from .kkt import KKTPoint, certify, hessian_scale, tangent_max_eig
-from .options import CERTIFICATE_RHOS
+from .options import CERTIFICATE_RHOS, ROUNDOFF_ACCEPT, STALL_RATIO
 from .pattern import kkt_pattern
 from .problem import ChainProblem
 from .status import Status
@@ -69,6 +69,9 @@ WALL_CHANGES_PER_JOINT = 4  # active-set changes per joint before giving up (cyc
 EXT_MAXITER = 100  # Newton iterations per active set
 EXT_LINE_SEARCH_STEPS = 40
 EXT_ARMIJO = 1e-4
+# Iterations in a row within ROUNDOFF_ACCEPT of the tolerances after which the iteration has met
+# the round-off floor (quadratic convergence crosses that range in 1-2 iterations)
+EXT_ROUNDOFF_ITERS = 5
 
 
 def fiber_area_mm2(design: MuscleDesign) -> float:
@@ -319,12 +322,31 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
     def merit(r1, r2):
         return float(np.sum((r1 / gs) ** 2) + np.sum((r2 / L) ** 2))
 
+    def at_roundoff(G, r1, r2):
+        # within ROUNDOFF_ACCEPT of the tolerances (stationarity relative to the gradient
+        # here, as the result is judged)
+        gx = max(float(np.max(np.abs(G[ep.prob.cols]))), 1e-300)
+        return (np.max(np.abs(r1)) <= ROUNDOFF_ACCEPT * tol * gx
+                and np.max(np.abs(r2), initial=0.0) <= ROUNDOFF_ACCEPT * ctol * L)
+
     nit = 0
+    last_full = None  # max |r1| before the previous step, when that step was whole
+    stuck = 0  # iterations in a row at round-off level
     for nit in range(1, EXT_MAXITER + 1):
-        _, f, _, _, J, r1, r2, W = ep.evaluate(x, lam)
+        _, f, G, _, J, r1, r2, W = ep.evaluate(x, lam)
         if not np.isfinite(f) or not np.all(np.isfinite(r1)):
             return x, lam, Status.NON_FINITE, nit
-        if np.max(np.abs(r1)) <= tol * gs and np.max(np.abs(r2), initial=0.0) <= ctol * L:
+        r1max = float(np.max(np.abs(r1)))
+        if r1max <= tol * gs and np.max(np.abs(r2), initial=0.0) <= ctol * L:
+            return x, lam, Status.CONVERGED, nit
+        floor = at_roundoff(G, r1, r2)
+        stuck = stuck + 1 if floor else 0
+        if floor and ((last_full is not None and r1max > STALL_RATIO * last_full)
+                      or stuck > EXT_ROUNDOFF_ITERS):
+            # a whole Newton step from a point at round-off level that did not halve the
+            # residual: the floor of the arithmetic (as in .newton; elastic fibers at 3e-5 kPa near rest
+            # spun to the iteration limit at stationarity 6e-7), or more than
+            # EXT_ROUNDOFF_ITERS iterations in a row at that level (cut steps there too)
             return x, lam, Status.CONVERGED, nit
         step = ep.step(W, J, lam, r1, r2)
         if step is None:
@@ -339,7 +361,14 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
                 break
             alpha *= 0.5
         else:
+            # at round-off level no merit decrease is measurable: converged if the residuals
+            # are within ROUNDOFF_ACCEPT of the tolerances (as the Newton method of .newton;
+            # at 5.6e-4 kPa, h/r 0.65, alpha 68.6, t 7.3, N 48, elastic fibers, the iteration
+            # stopped at stationarity 2e-8 and a sweep point failed)
+            if at_roundoff(G, r1, r2):
+                return x, lam, Status.CONVERGED, nit
             return x, lam, Status.LINE_SEARCH_FAILED, nit
+        last_full = r1max if alpha == 1.0 and floor else None
         x, lam = xt, lt
     return x, lam, Status.MAX_ITER, nit
 

@@ -1,0 +1,50 @@
+"""Hidden failures of the extensible fiber laws (issue 24, bench_robustness --cases lhs): each
+case failed on the solver before its fix."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from hpam_core import LinearElastic, ModelSpec, MuscleDesign, Status, Superelastic, sweep
+from hpam_core.branch import max_contraction, relaxed_objective
+
+
+def _design(x, a, t, n, bend):
+    return MuscleDesign(r_mm=10.0, h_max_mm=x * 10.0, alpha_deg=a, t_mm=t, n_joints=n,
+                        fiber_bending=bend)
+
+
+def test_elastic_sweep_near_rest_at_the_roundoff_floor():
+    # h/r 0.65, alpha 68.6, t 7.3, 5.6e-4 kPa, N 48: eps_max 2.1e-6, forces ~1e-3 N; the
+    # extended iteration stopped at stationarity 2e-8 (line search failed at round-off) and
+    # the sweep point at eps 1.3e-6 failed from both ends
+    spec = ModelSpec(_design(0.6537, 68.58, 7.324, 48, False), LinearElastic())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = sweep(spec, 0.0005636, 8, options={"eig": True})
+    assert s.max_result.status == Status.CONVERGED
+    assert 1e-6 < s.eps_max < 1e-5
+    assert np.all(s.force_n >= 0.0) and np.all(s.second_order)
+    assert np.all(np.diff(s.force_n) < 0.0)  # F falls from rest to 0 at eps_max
+
+
+@pytest.mark.parametrize("law", [LinearElastic(), Superelastic()])
+def test_elastic_fibers_at_negligible_pressure_do_not_contract(law):
+    # h/r 22.3, alpha 86, t 2.4, 3e-5 kPa, N 22: a cold start near rest landed on a branch of
+    # buckled rubber on stretched fibers (F = 5.2 N at eps 0, f below the relaxed state's) and
+    # max_contraction raised 'branch from rest not found'. From the relaxed shape F = 8e-6 N at
+    # eps 0 and F < 0 from eps ~1e-9: no measurable contraction, as with inextensible fibers
+    spec = ModelSpec(_design(22.3318, 86.174, 2.4207, 22, False), law)
+    p = 3.045e-05
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = max_contraction(spec, p)
+        s = sweep(spec, p, 4)
+    assert r.status == Status.NO_CONTRACTION and r.eps == 0.0 and r.force_n == 0.0
+    assert s.eps_max == 0.0 and np.all(s.force_n == 0.0)
+    from hpam_core import solve
+
+    rest = solve(spec, p, eps=0.0, x0=spec.design.relaxed_joints())
+    assert rest.success and 0.0 < rest.force_n < 1e-4
+    assert rest.f >= relaxed_objective(spec, p)  # the branch from rest: f* >= f_rest
