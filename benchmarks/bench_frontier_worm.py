@@ -301,9 +301,21 @@ def v2_config() -> WormConfig:
 _TABLES: dict = {}
 
 
+ISTIFF_ALPHA = 1.0
+"""alpha of the rows labelled ``istiff`` (the plugin's implicit stiffness, ``implicitfast``):
+Worm-v2's own ``implicit_stiffness`` when it sets one, else this."""
+
+
 def v2_run(base: WormConfig, dt: float, valve: dict, gait, dur: float,
            integrator="euler", **changes):
-    """One v2 row; a string when the config itself refuses the timestep (ValueError)."""
+    """One v2 row; a string when the config itself refuses the timestep (ValueError).
+    ``integrator``: "euler" (explicit muscles: ``implicit_stiffness`` 0), "istiff" (the implicit
+    stiffness, alpha :data:`ISTIFF_ALPHA` or the base's; implicitfast), "implicitfast", "rk4"
+    (explicit muscles)."""
+    alpha = base.implicit_stiffness or ISTIFF_ALPHA
+    changes = {"implicit_stiffness": alpha if integrator == "istiff" else 0.0, **changes}
+    if integrator == "istiff":
+        integrator = "implicitfast"
     try:
         cfg = base.with_(**valve, **changes, timestep_s=dt)
     except ValueError as e:
@@ -325,7 +337,8 @@ def v2_main(quick: bool) -> None:
     dur = 2.0 if quick else 4.0
     base = v2_config()
     shown = ("timestep_s", "limit_timeconst_s", "n_pads", "wall_contact", "pad_modulus_pa",
-             "cone", "guard_model", "lid_mass_kg", "muscle_mass_kg", "muscle_table")
+             "cone", "guard_model", "implicit_stiffness", "lid_mass_kg", "muscle_mass_kg",
+             "muscle_table")
     print(f"== Worm-v2: run time against error ({dur:g} s from rest; CPU = time.process_time of "
           f"the stepping loop; reference: the same model at dt {V2_REF_DT_S:g} s)\nconfig: "
           + ", ".join(f"{k}={getattr(base, k)}" for k in shown))
@@ -344,15 +357,23 @@ def v2_main(quick: bool) -> None:
         for vname, vkw in valves.items():
             if cname != first and vname not in ("v2 line", "lag 50 ms"):
                 continue  # the other contact settings on the v2 valve and the 50 ms lag only
+            gas = base.with_(**vkw).gas is not None
             for gname, gait in V2_GAITS.items():
-                ref = v2_run(base, V2_REF_DT_S, vkw, gait, dur, **cch)
-                print(f"{cname:10} {vname:10} {gname:5} {V2_REF_DT_S:7.1e} {'euler':>6} "
-                      f"{'ref':>6} {'':8} {ref.cpu_s / dur:9.3f} {dur / ref.cpu_s:6.1f} "
-                      f"{ref.cpu_s / ref.steps * 1e6:7.1f} {ref.speed_mm_s:7.2f}", flush=True)
+                refs = {}
+                for mode in ("euler", "istiff") if gas else ("euler",):
+                    ref = refs[mode] = v2_run(base, V2_REF_DT_S, vkw, gait, dur,
+                                              integrator=mode, **cch)
+                    print(f"{cname:10} {vname:10} {gname:5} {V2_REF_DT_S:7.1e} {mode:>6} "
+                          f"{'ref':>6} {'':8} {ref.cpu_s / dur:9.3f} {dur / ref.cpu_s:6.1f} "
+                          f"{ref.cpu_s / ref.steps * 1e6:7.1f} {ref.speed_mm_s:7.2f}",
+                          flush=True)
                 todo = [(dt, "euler") for dt in V2_DTS]
+                if gas:
+                    todo += [(dt, "istiff") for dt in V2_DTS]
                 if cname == first and vname == "v2 line":
                     todo += [(1e-3, "implicitfast"), (1e-3, "rk4"), (2e-3, "rk4")]
                 for dt, integ in todo:
+                    ref = refs.get(integ, refs["euler"])
                     r = v2_run(base, dt, vkw, gait, dur, integrator=integ, **cch)
                     if isinstance(r, str):
                         print(f"{cname:10} {vname:10} {gname:5} {dt:7.1e} {integ:>6} "
@@ -371,7 +392,8 @@ def v2_main(quick: bool) -> None:
     print_guard_calibration(runs)
     default_dt = base.timestep_s
     if default_dt:
-        sel = [(row, e) for row, a, e in runs if row[3] == default_dt and row[4] == "euler"
+        mode = "istiff" if base.implicit_stiffness else "euler"
+        sel = [(row, e) for row, a, e in runs if row[3] == default_dt and row[4] == mode
                and row[0] == first and row[1] == "v2 line"]
         for row, e in sel:
             print(f"v2 default dt {default_dt:g} s, {row[2]} gait: error {e:.2%} "
@@ -402,8 +424,20 @@ def print_guard_calibration(runs) -> None:
                 if best is None or key > best[0]:
                     best = (key, m, n, good, bad)
     _, m, n, good, bad = best
+    # the implicit stiffness' margin (one for its three muscle elements), on its own rows
+    best_i = None
+    for s_imp in grid + (3.0, 3.5, 4.0):
+        mi = {**m, **{f"{k}{t}": s_imp for k, t in (("muscle curve (rest", ", implicit)"),
+                                                    ("muscle curve (working point",
+                                                     ", implicit)"),
+                                                    ("gas spring", " (implicit)"))}}
+        n, good, _, bad = tally(mi)
+        key = (bad == 0, good, -bad, -s_imp)
+        if best_i is None or key > best_i[0]:
+            best_i = (key, mi, n, good, bad, s_imp)
+    _, m, n, good, bad, s_imp = best_i
     print(f"best margins on this grid: {m}: accepts {n}, within 2 %: {good} of {good_all}, "
-          f"beyond 5 %: {bad}")
+          f"beyond 5 %: {bad} (implicit stiffness: {s_imp:g})")
     for row, a, e in runs:
         if _fits(a, {}) and e > DEFAULT_TOL:
             print(f"  accepted but beyond 2 %: {row[:5]} {e:.2%} (limiting: {a.limiting.name})")

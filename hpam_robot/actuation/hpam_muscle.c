@@ -22,10 +22,25 @@
  *     step p + dt dp/dt integrates it. Its control is the regulator setpoint (kPa) or the valve
  *     opening in [-1, 1].
  *
+ *   - implicit stiffness (config attribute "implicit" = alpha > 0, with the gas model): a muscle
+ *     has actdim 2 and gaintype affine with gainprm = [0, 0, -1]. Its second activation is a
+ *     damping coefficient D = alpha dt K (N s/m), K = -(dF/dL + dF/dp dp/dL) the muscle's local
+ *     stiffness along its tendon (the curve's slope at (L, p) plus the trapped gas's spring,
+ *     dp/dL at fixed gas mass), set each step through act_dot so that the next activation (the
+ *     one MuJoCo's implicit integrators read, actearly) is D. The plugin adds -D v to the force
+ *     (v the tendon velocity at the start of the step) and MuJoCo's implicit/implicitfast
+ *     integrator, through mjd_actuator_vel (gain_vel * next act = -D), solves the damping at
+ *     the end-of-step velocity: the force becomes F(L, p) - D v_next = the linearised
+ *     F(L + alpha dt v_next, ...), the linearly implicit Euler step of the muscle's stiffness
+ *     (alpha 1: backward Euler; alpha >= 1/2: unconditionally stable for a linear spring). D
+ *     vanishes with dt, so the converged result is unchanged. Under any other integrator (whose
+ *     step ignores velocity derivatives) D is 0: explicit, as without the attribute.
+ *
  * Config attributes of an instance:
  *   curves     name of the <custom><numeric> field that holds the resampled curves (below)
  *   pad_gain   pad servo stiffness (N/m), needed when the instance has pad actuators
  *   gas        name of the <custom><numeric> field of the gas model (optional)
+ *   implicit   alpha in (0, 4], the implicit stiffness factor (optional, needs gas)
  *
  * Layout of both fields (all mjtNum): a header, declared once in hpam_robot/actuation/layout.py
  * (generated into hpam_layout.h: the named offsets HPAM_CURVES_* and HPAM_GAS_* and the rule of
@@ -81,9 +96,10 @@ typedef struct {
   /* 1 - exp(-dt / tau) of the last (dt, tau) seen: MuJoCo's filterexact expression, computed
      once instead of every step (again whenever dt or tau changes) */
   double dt, tau, keep;
+  double alpha;    /* implicit stiffness factor; 0: off */
 } hpam_instance;
 
-static const char* const hpam_attributes[] = {"curves", "pad_gain", "gas"};
+static const char* const hpam_attributes[] = {"curves", "pad_gain", "gas", "implicit"};
 
 /* a * b in size_t; 0 on overflow */
 static int hpam_mul(size_t a, size_t b, size_t* out) {
@@ -266,6 +282,18 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
       return -1;
     }
   }
+  double alpha = 0.0;
+  const char* im = mj_getPluginConfig(m, instance, "implicit");
+  if (im && im[0]) {
+    char* end = NULL;
+    alpha = strtod(im, &end);
+    if (end == im || *end != '\0' || !(alpha > 0 && alpha <= 4.0) || gas < 0) {
+      mju_warning("hpam.muscle: implicit must be a number in (0, 4] and needs the gas model, "
+                  "got '%s'", im);
+      return -1;
+    }
+  }
+  const int want_act = alpha > 0 ? 2 : 1;
   int have_muscle = 0, count = 0;
   for (int i = 0; i < m->nactuator; i++) {
     if (m->actuator_plugin[i] != instance) continue;
@@ -287,10 +315,24 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
       have_muscle = 1;
       double tau = m->actuator_dynprm[i * mjNDYN];
       if (gas >= 0) {
-        if (!(dyn == mjDYN_USER && m->actuator_actnum[i] == 1)) {
+        if (!(dyn == mjDYN_USER && m->actuator_actnum[i] == want_act)) {
           mju_warning("hpam.muscle: with the gas model, muscle actuator %d needs dyntype user "
-                      "with actdim 1", i);
+                      "with actdim %d", i, want_act);
           return -1;
+        }
+        if (m->actuator_actadr[i] + want_act > m->na) {
+          mju_warning("hpam.muscle: actuator %d: activation address out of range", i);
+          return -1;
+        }
+        if (alpha > 0) {
+          const mjtNum* g = m->actuator_gainprm + (size_t)i * mjNGAIN;
+          if (m->actuator_gaintype[i] != mjGAIN_AFFINE || g[0] != 0 || g[1] != 0 ||
+              g[2] != -1.0 || m->actuator_biastype[i] != mjBIAS_NONE ||
+              m->actuator_actlimited[i] || m->actuator_forcelimited[i]) {
+            mju_warning("hpam.muscle: with implicit, muscle actuator %d needs gaintype affine "
+                        "with gainprm [0, 0, -1], no bias, no act or force limits", i);
+            return -1;
+          }
         }
       } else if (!((dyn == mjDYN_NONE && m->actuator_actnum[i] == 0) ||
             ((dyn == mjDYN_FILTEREXACT || dyn == mjDYN_FILTER) && m->actuator_actnum[i] == 1))) {
@@ -321,6 +363,7 @@ static int hpam_check(const mjModel* m, int instance, hpam_instance* out) {
   out->numeric = id;
   out->pad_gain = pad_gain;
   out->gas = gas;
+  out->alpha = alpha;
   out->warned = 0;
   out->dt = out->tau = -1.0;
   out->keep = 0.0;
@@ -411,6 +454,41 @@ static double hpam_pressure(const mjModel* m, const mjData* d, int i, hpam_insta
   return act;
 }
 
+/* dF/dL (N/m) and dF/dp (N/kPa) of the force curve (field 0) at tendon length L and pressure
+   p: the bilinear cell's slopes, 0 along an axis where the lookup is clamped */
+static void hpam_force_slopes(const mjtNum* h, double L, double p, double* dfdl,
+                              double* dfdp) {
+  const int n_p = (int)h[HPAM_CURVES_N_P], n_e = (int)h[HPAM_CURVES_N_E];
+  const int nf = (int)h[HPAM_CURVES_NF];
+  const double a1 = h[HPAM_CURVES_A1], inv_dp = h[HPAM_CURVES_INV_DP];
+  const double x_lo = h[HPAM_CURVES_X_LO], x_hi = h[HPAM_CURVES_X_HI];
+  const mjtNum* V = h + HPAM_CURVES_HEADER;
+  const size_t row = (size_t)(n_e + 1) * (size_t)nf;
+  double x = L * a1 + h[HPAM_CURVES_A0], y = p * inv_dp;
+  /* below p = 0 the force is clamped at F(L, 0) but the slope of the first cell is kept: a
+     vented muscle's pressure crosses 0 within a step (the gas spring) */
+  int in_x = 1, in_y = y < (double)n_p;
+  if (!(x >= x_lo)) x = x_lo;
+  if (x > x_hi) x = x_hi;
+  if (!(y >= 0.0)) y = 0.0;
+  if (y > (double)n_p) y = (double)n_p;
+  int ix = (int)x, iy = (int)y;
+  double fx = x - (double)ix, fy = y - (double)iy;
+  int has_x = ix < n_e, has_y = iy < n_p;
+  const mjtNum* v00 = V + (size_t)iy * row + (size_t)ix * (size_t)nf;
+  double c0 = v00[0];
+  double c1 = has_x ? v00[nf] - c0 : 0.0;
+  double c2 = has_y ? v00[row] - c0 : 0.0;
+  double c3 = (has_x && has_y) ? ((v00[row + nf] - v00[row]) - v00[nf]) + c0 : 0.0;
+  *dfdl = in_x ? (c1 + fy * c3) * a1 : 0.0;
+  *dfdp = in_y ? (c2 + fx * c3) * inv_dp : 0.0;
+}
+
+/* whether MuJoCo's step solves velocity derivatives implicitly (the implicit stiffness) */
+static int hpam_implicit_step(const mjModel* m) {
+  return m->opt.integrator == mjINT_IMPLICIT || m->opt.integrator == mjINT_IMPLICITFAST;
+}
+
 static void hpam_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {
   (void)capability_bit;
   hpam_instance* s = (hpam_instance*)d->plugin_data[instance];
@@ -465,6 +543,11 @@ static void hpam_compute(const mjModel* m, mjData* d, int instance, int capabili
         val = val + fy * c2;
         val = val + fxy * c3;
         if (f == 0) {
+          if (s->alpha > 0) { /* the damping's explicit part, -D v (see implicit stiffness) */
+            int adr = m->actuator_actadr[i] + 1;
+            double D = d->act[adr] + d->act_dot[adr] * m->opt.timestep;
+            val = hpam_bad(D) ? NAN : val - D * d->actuator_velocity[oadr];
+          }
           d->actuator_force[oadr] = val;
         } else {
           target = val;
@@ -480,8 +563,10 @@ static void hpam_compute(const mjModel* m, mjData* d, int instance, int capabili
   }
 }
 
-/* dp/dt (kPa/s) of the gas model: ChamberModel.pressure_rate_kpa_s, operation for operation */
-static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, double Ldot) {
+/* dp/dt (kPa/s) of the gas model: ChamberModel.pressure_rate_kpa_s, operation for operation;
+   dpdl (if not NULL): d(dp/dt)/dLdot = dp/dL at fixed gas mass (kPa/m), the gas spring */
+static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, double Ldot,
+                            double* dpdl) {
   const int n_e = (int)g[HPAM_GAS_N_E];
   const double a0 = g[HPAM_GAS_A0], a1 = g[HPAM_GAS_A1], x_hi = g[HPAM_GAS_X_HI];
   const double inv_dp = g[HPAM_GAS_INV_DP], y_hi = g[HPAM_GAS_Y_HI];
@@ -534,6 +619,7 @@ static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, doubl
   if (!fill) q = -q;
   double num = n * (rt * q - P * dvdt);
   double den = (v + v_tube) + n * P * (dvdy * dvdp_scale);
+  if (dpdl) *dpdl = -((n * P * (dvdx * a1)) / den) * 1e-3;
   return (num / den) * 1e-3;
 }
 
@@ -541,14 +627,30 @@ static void hpam_act_dot(const mjModel* m, mjData* d, int instance) {
   hpam_instance* s = (hpam_instance*)d->plugin_data[instance];
   if (!s || s->gas < 0) return;
   const mjtNum* g = NULL;
-  const int ok = hpam_current(m, s, &g) != NULL;
+  const mjtNum* h = hpam_current(m, s, &g);
+  const int ok = h != NULL;
   const int ctrl_bad = hpam_ctrl_bad(m, d);
+  const int implicit = s->alpha > 0 && hpam_implicit_step(m);
+  const double dt = m->opt.timestep;
   for (int i = 0; i < m->nactuator; i++) {
     if (m->actuator_plugin[i] != instance || m->actuator_trntype[i] != mjTRN_TENDON) continue;
     int adr = m->actuator_actadr[i], oadr = m->actuator_outadr[i];
-    d->act_dot[adr] = ok ? hpam_gas_rate(g, d->act[adr], hpam_command(m, d, i, ctrl_bad),
-                                         d->actuator_length[oadr], d->actuator_velocity[oadr])
-                         : NAN;
+    double L = d->actuator_length[oadr], dpdl = 0.0;
+    double rate = ok ? hpam_gas_rate(g, d->act[adr], hpam_command(m, d, i, ctrl_bad), L,
+                                     d->actuator_velocity[oadr], implicit ? &dpdl : NULL)
+                     : NAN;
+    d->act_dot[adr] = rate;
+    if (s->alpha > 0) { /* the next damping coefficient D = alpha dt K (or 0) */
+      double D = 0.0;
+      if (implicit && ok) {
+        double p_next = d->act[adr] + rate * dt; /* the force's pressure (actearly) */
+        double dfdl, dfdp;
+        hpam_force_slopes(h, L, p_next, &dfdl, &dfdp);
+        double K = -(dfdl + dfdp * dpdl);
+        D = isfinite(K) && K > 0.0 ? s->alpha * dt * K : 0.0;
+      }
+      d->act_dot[adr + 1] = dt > 0.0 ? (D - d->act[adr + 1]) / dt : 0.0;
+    }
   }
 }
 

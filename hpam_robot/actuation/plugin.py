@@ -99,6 +99,7 @@ def use_plugin(
     instance: str = "hpam_muscles",
     field_name: str = "hpam_curves",
     gas=None,
+    implicit_stiffness: float = 0.0,
 ) -> mujoco.MjSpec:
     """Make the named actuators of ``spec`` (in place) plugin actuators of one instance.
 
@@ -107,7 +108,11 @@ def use_plugin(
     muscle must follow each other in the spec, muscle first (MuJoCo keeps the spec's order).
     ``gas``: a :class:`~hpam_robot.actuation.chamber.ChamberModel` on ``curves``: the muscles'
     pressures then follow the gas model (``dyntype="user"``, the plugin's act_dot) instead of
-    the first-order valve (``valve_tau_s`` unused). Returns ``spec``."""
+    the first-order valve (``valve_tau_s`` unused). ``implicit_stiffness``: alpha in (0, 4] (0:
+    off; needs ``gas``): each muscle's stiffness (curve slope + gas spring) is integrated
+    linearly implicitly, as a damping alpha dt K that MuJoCo's ``implicitfast``/``implicit``
+    integrators solve at the end-of-step velocity (``hpam_muscle.c``, "implicit stiffness"; the
+    muscles get a second activation, the coefficient D, N s/m). Returns ``spec``."""
     load()
     tau = float(valve_tau_s)
     if not (math.isfinite(tau) and 0.0 <= tau <= 10.0):
@@ -116,6 +121,11 @@ def use_plugin(
     fields = ("tendon_force_n", pad_field) if pads else ("tendon_force_n",)
     if pads and not (math.isfinite(pad_gain_n_per_m) and pad_gain_n_per_m > 0):
         raise ValueError(f"pad_gain_n_per_m must be > 0 N/m, got {pad_gain_n_per_m!r}")
+    alpha = float(implicit_stiffness)
+    if not (math.isfinite(alpha) and 0.0 <= alpha <= 4.0):
+        raise ValueError(f"implicit_stiffness must be in [0, 4], got {implicit_stiffness!r}")
+    if alpha > 0 and gas is None:
+        raise ValueError("implicit_stiffness > 0 needs the gas model (gas)")
     spec.add_numeric(name=field_name, data=curve_field(curves, fields).tolist())
     if not any(p.plugin_name == PLUGIN_NAME for p in spec.plugins):
         spec.activate_plugin(PLUGIN_NAME)
@@ -129,6 +139,8 @@ def use_plugin(
         config["gas"] = field_name + "_gas"
     if pads:
         config["pad_gain"] = repr(float(pad_gain_n_per_m))
+    if alpha > 0:
+        config["implicit"] = repr(alpha)
     plug = spec.add_plugin(name=instance, plugin_name=PLUGIN_NAME, active=True)
     plug.config = config
     order = [a.name for a in spec.actuators]
@@ -144,6 +156,10 @@ def use_plugin(
             act.dyntype = mujoco.mjtDyn.mjDYN_USER
             act.dynprm = [0.0] * len(act.dynprm)
             act.actdim = 1
+            if alpha > 0:  # second activation: the damping coefficient; d force/d v = -act
+                act.actdim = 2
+                act.gaintype = mujoco.mjtGain.mjGAIN_AFFINE
+                act.gainprm = [0.0, 0.0, -1.0] + [0.0] * (len(act.gainprm) - 3)
             if gas.gas.command == "valve":
                 act.ctrlrange = [-1.0, 1.0]
         elif tau > 0.0:

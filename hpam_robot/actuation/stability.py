@@ -73,6 +73,13 @@ of a search over 0.1 .. 2.5 that accept no row beyond 5 % and the most within 2 
 the free table: 108 rows, none accepted beyond 5 %). Pad servo and return spring keep 0.8
 (never limiting on either grid)."""
 
+CALIBRATED_SAFETY_IMPLICIT = {"muscle curve (rest)": 2.5, "muscle curve (working point)": 2.5,
+                              "gas spring": 2.5}
+"""The calibrated margins of the muscle's elements when its stiffness is integrated implicitly
+(a robot's ``implicit_stiffness`` > 0 with the gas model: the plugin's linearly implicit step,
+``hpam_muscle.c``): the explicit limit 2 / omega no longer bounds stability, but the step's
+lag (alpha dt) and the curve's nonlinearity over a step still bound accuracy. Provisional."""
+
 MODES = ("raise", "warn", "off")
 
 
@@ -234,6 +241,7 @@ def enforce(assessment: Assessment, mode: str = "raise") -> Assessment:
 
 __all__ = [
     "CALIBRATED_SAFETY",
+    "CALIBRATED_SAFETY_IMPLICIT",
     "CONSTRAINT_SAFETY",
     "MODES",
     "SAFETY",

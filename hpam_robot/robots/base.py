@@ -154,6 +154,12 @@ class RobotConfig:
                        stated bore and length, the supply pressure), or None. When given, it is
                        the gas model's one owner: ``gas`` is derived from it
                        (``line.gas_config()``) whatever ``gas`` was
+    implicit_stiffness alpha in [0, 4] (0: off, explicit): with the gas model, each muscle's
+                       stiffness (curve slope + trapped-gas spring at its current state) is
+                       integrated linearly implicitly, as a damping alpha dt K solved by the
+                       ``implicitfast`` integrator at the end-of-step velocity (the plugin's
+                       "implicit stiffness"; alpha 1: backward Euler, >= 1/2 unconditionally
+                       stable for a linear spring); it vanishes with dt. Ignored without gas
     curve_resolution   the grid of the per-step lookup (:class:`CurveResolution`)
     table_resolution   the force table's resolution (``get_table`` keys p_kpa_max, n_p, n_eps,
                        p_scale_kpa; a dict or pairs, held as sorted pairs), or None: the
@@ -173,6 +179,8 @@ class RobotConfig:
                                   source="assumed: first-order valve, an idealisation")
     gas: GasConfig | None = None
     line: PneumaticLine | None = None
+    implicit_stiffness: float = quantity(0.0, unit="1", range=(0.0, 4.0),
+                                         source="numerical: 0, explicit (v0/v1)")
     curve_resolution: CurveResolution = field(default_factory=CurveResolution)
     table_resolution: tuple | None = None
     sources: tuple = ()
@@ -367,9 +375,13 @@ class MuscleRobot:
         tau = config.valve_tau_s if valve_tau_s is None else valve_tau_s
         if chamber is None and config.gas is not None:
             chamber = ChamberModel(config.gas, curves)
-        return use_plugin(cls.build_spec(config), curves, cls.muscle_names_of(config),
+        alpha = getattr(config, "implicit_stiffness", 0.0)
+        spec = use_plugin(cls.build_spec(config), curves, cls.muscle_names_of(config),
                           valve_tau_s=tau, pads=pads, pad_gain_n_per_m=gain,
-                          gas=chamber)
+                          gas=chamber, implicit_stiffness=alpha if chamber is not None else 0.0)
+        if alpha > 0 and chamber is not None:  # the implicit stiffness needs an implicit step
+            spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        return spec
 
     @classmethod
     def muscle_names_of(cls, config: RobotConfig) -> Sequence[str]:

@@ -76,6 +76,7 @@ from .._validate import check_range as _check
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleCurves
 from ..actuation.stability import (
     CALIBRATED_SAFETY,
+    CALIBRATED_SAFETY_IMPLICIT,
     Element,
     constraint_element,
     fastest_mode_rad_s,
@@ -711,17 +712,22 @@ class Worm(MuscleRobot):
         friction's, and the gas model's pressure ODE."""
         m = cls.chain_mass_kg(c)
         k0 = cv.max_stiffness_n_per_m()
+        # with the implicit stiffness (gas model), the muscle's own springs are solved
+        # implicitly: their elements keep their explicit limits but take the implicit margins
+        implicit = c.implicit_stiffness > 0 and chamber is not None
+        tag = ", implicit" if implicit else ""
+        margins = CALIBRATED_SAFETY_IMPLICIT if implicit else CALIBRATED_SAFETY
         rest = muscle_element(k0, m, cls.rise_kpa_s_of(c, cv, chamber), cv.p_kpa_max,
-                              name="muscle curve (rest)")
+                              name=f"muscle curve (rest{tag})")
         kw = working_stiffness_n_per_m(cv, c)
         m_pad = pad_mass_kg(c)
         tc = c.solref_timeconst_s
         out = [
             Element(rest.name, rest.limit_s, rest.detail,
-                    safety=CALIBRATED_SAFETY["muscle curve (rest)"]),
-            Element("muscle curve (working point)", spring_limit_s(kw, m),
+                    safety=margins["muscle curve (rest)"]),
+            Element(f"muscle curve (working point{tag})", spring_limit_s(kw, m),
                     f"|dF/dL| {kw:.3g} N/m at p_max against the return spring, on {m:.3g} kg",
-                    safety=CALIBRATED_SAFETY["muscle curve (working point)"]),
+                    safety=margins["muscle curve (working point)"]),
             Element("pad servo", spring_limit_s(c.pad_servo_n_per_m, m_pad),
                     f"{c.pad_servo_n_per_m:g} N/m on a {m_pad:.3g} kg pad",
                     safety=CALIBRATED_SAFETY["spring"]),
@@ -737,9 +743,10 @@ class Worm(MuscleRobot):
                                safety=CALIBRATED_SAFETY["spring"]))
         if chamber is not None:
             kg = chamber.gas_spring_n_per_m()
-            out.append(Element("gas spring", spring_limit_s(kg, m),
+            out.append(Element(f"gas spring{' (implicit)' if implicit else ''}",
+                               spring_limit_s(kg, m),
                                f"trapped gas {kg:.3g} N/m on {m:.3g} kg",
-                               safety=CALIBRATED_SAFETY["gas spring"]))
+                               safety=margins["gas spring"]))
             out.append(rate_element("gas (valve flow)", chamber.rate_bound_per_s()))
         return out
 
