@@ -61,6 +61,9 @@ def parse(argv):
     ap.add_argument("--n-epochs", type=int, default=10, help="PPO epochs per update")
     ap.add_argument("--lr", type=float, default=3e-4, help="learning rate")
     ap.add_argument("--gamma", type=float, default=0.98)
+    ap.add_argument("--ent-coef", type=str, default=None,
+                    help="entropy coefficient (PPO: a number, default 0; SAC: a number or "
+                         "'auto' / 'auto_INIT', default 'auto' = auto_1.0)")
     ap.add_argument("--log-std-init", type=float, default=0.0,
                     help="initial log std of the Gaussian policy (PPO)")
     ap.add_argument("--net", type=str, default=None,
@@ -82,6 +85,12 @@ def parse(argv):
     ap.add_argument("--out", type=Path, default=None, help="run directory (default runs/arm-<time>)")
     ap.add_argument("--overwrite", action="store_true")
     return ap.parse_args(argv)
+
+
+def _sac_ent_coef(text):
+    if text is None:
+        return "auto"
+    return text if text.startswith("auto") else float(text)
 
 
 def policy_episode(env, act, seed: int) -> dict:
@@ -135,13 +144,14 @@ def main(argv=None) -> int:
         net = [int(v) for v in (args.net or "128,128").split(",")]
         hp = {"n_steps": args.n_steps, "batch_size": args.batch_size, "n_epochs": args.n_epochs,
               "learning_rate": args.lr, "gamma": args.gamma, "gae_lambda": 0.95,
-              "ent_coef": 0.0,
+              "ent_coef": float(args.ent_coef or 0.0),
               "policy_kwargs": {"net_arch": net, "log_std_init": args.log_std_init}}
     else:
         net = [int(v) for v in (args.net or "256,256").split(",")]
         hp = {"learning_rate": args.lr, "buffer_size": 300_000, "batch_size": args.batch_size,
               "gamma": args.gamma, "tau": 0.02, "train_freq": 1,
               "gradient_steps": args.gradient_steps, "learning_starts": 2000,
+              "ent_coef": _sac_ent_coef(args.ent_coef),
               "policy_kwargs": {"net_arch": net}}
     seeds = {"train": args.seed, "train_resets": [args.seed + i for i in range(args.envs)],
              "eval": [EVAL_SEED0 + i for i in range(args.eval_episodes)]}

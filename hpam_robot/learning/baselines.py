@@ -3,7 +3,8 @@
 - the hand-made gait :data:`HAND_MADE`: :class:`~hpam_robot.control.gait.TravellingWave` at its
   defaults (period 1 s, lag 1/6, duty 1/3, 50 kPa), no tuning (0 env steps);
 - an open-loop travelling wave tuned by the cross-entropy method (:func:`cem`) over period T
-  (searched in log T over [0.25, 4] s), phase lag ([0, 0.5] cycles), duty ([0.05, 0.95]) and
+  (searched in log T over [0.1, 4] s: down to 5 control steps of 0.02 s a period, past the
+  5.9 Hz of the Worm-v2 policy that learned a gait), phase lag ([0, 0.5] cycles), duty ([0.05, 0.95]) and
   pressure (a fraction of p_max, [0.1, 1]), with a stated budget of env steps
   (:func:`cem_within_budget`). Every gait of a generation runs on the same reset seed (common
   random numbers: the objective is deterministic); the Gaussian starts at the hand-made gait and
@@ -29,7 +30,7 @@ __all__ = ["CEM_NAMES", "HAND_MADE", "cem", "cem_within_budget", "evaluate_gaits
 
 HAND_MADE = TravellingWave()  # period 1 s, lag 1/6, duty 1/3, 50 kPa
 CEM_NAMES = ("period_s", "phase_lag", "duty", "pressure_frac")
-LO = np.array([math.log(0.25), 0.0, 0.05, 0.1])
+LO = np.array([math.log(0.1), 0.0, 0.05, 0.1])
 HI = np.array([math.log(4.0), 0.5, 0.95, 1.0])
 
 

@@ -15,13 +15,15 @@ sees (clock features, incremental actions) and the env it is judged on come from
 
 Every policy runs one episode per held-out seed under the default physics, under randomised
 physics (the ranges of the run's config) and, with ``--one-at-a-time``, at each end of each
-range. The table (``<out>/table.md``, ``table.csv``; ``episodes.csv`` has every episode) gives
+range, and with ``--variants`` the parts that no episode draws (v2: pipe radius, valve size,
+tube length) at each end of their ranges on the first ``--variant-seeds`` seeds. The table
+(``<out>/table.md``, ``table.csv``; ``episodes.csv`` has every episode) gives
 return mean +- std, speed, air use (NL/m) and cost of transport where the env reports air and
 energy ("n/a" otherwise), and the budget each policy used. ``<out>`` is ``RUN_DIR/evaluation``
 unless ``--out`` says otherwise. Without a run directory, ``--env ENV_ID`` evaluates the
 baselines alone.
 
-    hpam eval RUN_DIR [--seeds 10] [--one-at-a-time]
+    hpam eval RUN_DIR [--seeds 10] [--one-at-a-time] [--variants [--variant-seeds 3]]
         [--cem-budget-steps 16000] [--cem-population 8] [--no-randomized] [--out DIR]
     hpam eval --env hpam/Worm-v2 --out runs/worm-v2-baselines
 """
@@ -52,6 +54,12 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                     help="skip the randomised-physics condition")
     ap.add_argument("--one-at-a-time", action="store_true",
                     help="also each randomised parameter at each end of its range")
+    ap.add_argument("--variants", action="store_true",
+                    help="also the robot's parts at the ends of their ranges (v2: pipe radius "
+                         "+-1.5 mm, valve C x 0.5 and x 2, tube 0.5 and 2 m; "
+                         "hpam_robot.learning.evaluation.variants)")
+    ap.add_argument("--variant-seeds", type=int, default=3,
+                    help="held-out seeds per variant (the first of --seeds)")
     ap.add_argument("--no-policy", action="store_true", help="baselines only")
     ap.add_argument("--no-baselines", action="store_true", help="the run's policy only")
     ap.add_argument("--cem-budget-steps", type=int, default=16_000,
@@ -241,7 +249,7 @@ def run(args: argparse.Namespace) -> int:
         f"{seeds[0]}..{seeds[-1]}", flush=True)
     records = evaluate(spec, candidates, seeds, randomized=args.randomized,
                        one_at_a_time=args.one_at_a_time, max_episode_steps=args.max_steps,
-                       log=log)
+                       with_variants=args.variants, variant_seeds=args.variant_seeds, log=log)
     if kind == "arm" and args.reach_levels > 0 and not args.no_baselines:
         records += _reach_records(spec, seeds, args.reach_levels)
     wall = time.perf_counter() - t0

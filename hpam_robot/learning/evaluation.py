@@ -10,10 +10,13 @@ episode per seed and condition:
 - ``randomized``: every reset draws the physics from ``spec.randomize`` (the env's
   ``randomize=`` argument, :mod:`hpam_robot.envs.randomization`);
 - one at a time (``one_at_a_time=True``): each randomised parameter at the low and at the high
-  end of its range, the others nominal (``reset(options={"physics": {name: value}})``).
+  end of its range, the others nominal (``reset(options={"physics": {name: value}})``);
+- variants (``with_variants=True``): the robot's parts that are no per-episode draw (the v2
+  envs' pipe radius, valve size, tube length) at each end of their ranges (:func:`variants`).
 
 :func:`episode_metrics` measures an episode from the env's info: the return; for a worm the
-advance (mm), the speed (mm/s) and the glide (mm moved with no muscle on the wall); for an arm
+advance (mm), the speed (mm/s), the glide (mm moved with no muscle on the wall) and the gait's
+commands (their dominant frequency, Hz, :func:`dominant_hz`, and mean, kPa); for an arm
 the final tip error (mm) and success (< ``SUCCESS_MM``); and, where the env's info reports air
 (cumulative normal litres, one of ``AIR_NL_KEYS``) the air used (NL, NL per metre crawled), and
 where it reports the supply energy (J, one of ``ENERGY_J_KEYS``) the cost of transport
@@ -33,7 +36,8 @@ import numpy as np
 from hpam_robot.analysis.air import cost_of_transport
 
 __all__ = ["AIR_NL_KEYS", "ENERGY_J_KEYS", "EVAL_SEED0", "SUCCESS_MM", "Candidate", "EvalSpec",
-           "episode_metrics", "evaluate", "format_table", "spec_from_config", "summarize"]
+           "dominant_hz", "episode_metrics", "evaluate", "format_table", "spec_from_config",
+           "summarize", "variants"]
 
 SUCCESS_MM = 5.0
 EVAL_SEED0 = {"worm": 10_000, "arm": 20_000}
@@ -105,14 +109,17 @@ class EvalSpec:
     def kind(self) -> str:
         return robot_kind(self.env_id)
 
-    def make_env(self, randomize: Mapping | None = None, max_episode_steps: int | None = None):
-        """A fresh env with the policy's wrappers (clock, incremental actions)."""
+    def make_env(self, randomize: Mapping | None = None, max_episode_steps: int | None = None,
+                 extra_kwargs: Mapping | None = None):
+        """A fresh env with the policy's wrappers (clock, incremental actions); ``extra_kwargs``
+        added to (or replacing) ``env_kwargs`` (a :func:`variants` condition)."""
         from hpam_robot.envs import make
 
         from .clock import ClockObservation
         from .incremental import IncrementalAction
 
         kw = dict(self.env_kwargs)
+        kw.update(extra_kwargs or {})
         if randomize:
             kw["randomize"] = {k: tuple(v) for k, v in randomize.items()}
         steps = max_episode_steps or self.max_episode_steps
@@ -178,6 +185,24 @@ class Candidate:
     budget_note: str = ""
 
 
+def dominant_hz(commands, dt_s: float) -> float:
+    """The dominant frequency (Hz) of a gait's commands, ``commands`` (steps, muscles) at one
+    row per ``dt_s``: the peak above 0 Hz of the power spectrum summed over the muscles, each
+    with its mean removed (resolution 1 / (steps dt_s), at most the Nyquist 1 / (2 dt_s));
+    ``nan`` for fewer than 4 steps or constant commands."""
+    c = np.asarray(commands, dtype=float)
+    if c.ndim == 1:
+        c = c[:, None]
+    if c.shape[0] < 4:
+        return math.nan
+    x = c - c.mean(axis=0)
+    power = (np.abs(np.fft.rfft(x, axis=0)) ** 2).sum(axis=1)
+    if not np.any(power[1:] > 1e-12 * max(float(np.sum(x * x)), 1e-300)):
+        return math.nan
+    f = np.fft.rfftfreq(c.shape[0], dt_s)
+    return float(f[1 + int(np.argmax(power[1:]))])
+
+
 def _first(info: Mapping, keys: Sequence[str]):
     for k in keys:
         if k in info:
@@ -194,6 +219,7 @@ def episode_metrics(env, act: Callable, seed: int, options: Mapping | None = Non
     x0, t0 = info.get("x_centroid_m"), float(info["time_s"])
     air0, e0 = _first(info, AIR_NL_KEYS), _first(info, ENERGY_J_KEYS)
     ret, steps, glide, free, done = 0.0, 0, 0.0, True, False
+    commands = []
     air_steps = None if air0 is not None or AIR_STEP_NL_KEY not in info else 0.0
     while not done:
         obs, r, term, trunc, info = env.step(act(obs, info))
@@ -202,6 +228,8 @@ def episode_metrics(env, act: Callable, seed: int, options: Mapping | None = Non
         if air_steps is not None:
             air_steps += float(info[AIR_STEP_NL_KEY])
         if kind == "worm":
+            if "command_kpa" in info:
+                commands.append(np.array(info["command_kpa"], dtype=float))
             free_now = float(np.max(info["wall_force_n"])) < 1.0
             if free and free_now:
                 glide += 1000.0 * abs(float(info["x_velocity_m_s"])) * u.dt
@@ -212,7 +240,8 @@ def episode_metrics(env, act: Callable, seed: int, options: Mapping | None = Non
            "failure": str(info.get("termination_reason", "")),
            "advance_mm": math.nan, "speed_mm_s": math.nan, "glide_mm": math.nan,
            "final_error_mm": math.nan, "success": math.nan, "air_nl": math.nan,
-           "air_nl_per_m": math.nan, "energy_j": math.nan, "cost_of_transport": math.nan}
+           "air_nl_per_m": math.nan, "energy_j": math.nan, "cost_of_transport": math.nan,
+           "command_hz": math.nan, "command_kpa_mean": math.nan}
     air1, e1 = _first(info, AIR_NL_KEYS), _first(info, ENERGY_J_KEYS)
     if air0 is not None and air1 is not None:
         out["air_nl"] = air1 - air0
@@ -224,6 +253,9 @@ def episode_metrics(env, act: Callable, seed: int, options: Mapping | None = Non
         adv_m = float(info["x_centroid_m"]) - float(x0)
         out.update(advance_mm=1000.0 * adv_m, speed_mm_s=1000.0 * adv_m / dur if dur > 0
                    else math.nan, glide_mm=glide)
+        if commands:
+            out.update(command_hz=dominant_hz(commands, u.dt),
+                       command_kpa_mean=float(np.mean(commands)))
         if adv_m > 0:
             out["air_nl_per_m"] = out["air_nl"] / adv_m
             out["cost_of_transport"] = cost_of_transport(out["energy_j"],
@@ -248,22 +280,62 @@ def conditions(spec: EvalSpec, *, randomized: bool = True, one_at_a_time: bool =
     return out
 
 
+def variants(spec: EvalSpec) -> list[tuple[str, dict]]:
+    """The robot's parts one at a time at the ends of their ranges, beyond the per-episode draws
+    of ``spec.randomize``: ``(label, env kwargs)`` for :meth:`EvalSpec.make_env`.
+
+    - ``hpam/Worm-v2``: the pipe radius 30 +- 1.5 mm (each another confined table, built once and
+      cached), the valve's size (its sonic conductance C x 0.5 and x 2: the CKD M3GA1's 0.99
+      dm^3/(s bar) halved and doubled) and the supply tube's length (0.5 and 2 m instead of 1 m),
+      each a :func:`~hpam_robot.envs.worm_v2.v2_config` with that change;
+    - ``hpam/Arm-v2``: the valve's C x 0.5 and x 2 and the tube's length (0.5 and 2 m), each a
+      gas model :func:`~hpam_robot.robots.arm_parts.v2_gas` of the changed line;
+    - other envs: none (their parameters are all in ``randomize``)."""
+    if spec.env_id == "hpam/Worm-v2":
+        from hpam_robot.envs.worm_v2 import v2_config
+        from hpam_robot.robots.worm_parts import V2_LINE
+
+        n = int(spec.env_kwargs.get("n_segments", 6))
+        changes = [("pipe radius 28.5 mm", {"pipe_radius_m": 0.0285}),
+                   ("pipe radius 31.5 mm", {"pipe_radius_m": 0.0315}),
+                   ("valve C x 0.5", {"line": V2_LINE.with_(conductance_scale=0.5)}),
+                   ("valve C x 2", {"line": V2_LINE.with_(conductance_scale=2.0)}),
+                   ("tube 0.5 m", {"line": V2_LINE.with_(tube_length_m=0.5)}),
+                   ("tube 2 m", {"line": V2_LINE.with_(tube_length_m=2.0)})]
+        return [(label, {"worm_config": v2_config(n_muscles=n, **c)}) for label, c in changes]
+    if spec.env_id == "hpam/Arm-v2":
+        from hpam_robot.robots.arm_parts import ARM_V2_LINE, v2_gas
+
+        lines = [("valve C x 0.5", ARM_V2_LINE.with_(conductance_scale=0.5)),
+                 ("valve C x 2", ARM_V2_LINE.with_(conductance_scale=2.0)),
+                 ("tube 0.5 m", ARM_V2_LINE.with_(tube_length_m=0.5)),
+                 ("tube 2 m", ARM_V2_LINE.with_(tube_length_m=2.0))]
+        return [(label, {"gas": v2_gas(line)}) for label, line in lines]
+    return []
+
+
 def evaluate(spec: EvalSpec, candidates: Sequence[Candidate], seeds: Sequence[int], *,
              randomized: bool = True, one_at_a_time: bool = False,
-             max_episode_steps: int | None = None, log=lambda *a, **k: None) -> list[dict]:
-    """Every candidate on every seed under every condition (:func:`conditions`): one record per
-    episode (:func:`episode_metrics` with ``condition``, ``policy``, ``budget_env_steps``,
-    ``budget_note``). The same seeds give the same episodes under every candidate (the env's
-    starting state and, randomised, its physics are drawn from the seed)."""
+             max_episode_steps: int | None = None, with_variants: bool = False,
+             variant_seeds: int | None = None, log=lambda *a, **k: None) -> list[dict]:
+    """Every candidate on every seed under every condition (:func:`conditions`, and with
+    ``with_variants`` the :func:`variants` on the first ``variant_seeds`` seeds, all if None):
+    one record per episode (:func:`episode_metrics` with ``condition``, ``policy``,
+    ``budget_env_steps``, ``budget_note``). The same seeds give the same episodes under every
+    candidate (the env's starting state and, randomised, its physics are drawn from the seed)."""
     if not seeds:
         raise ValueError("seeds must hold at least one seed")
+    todo = [(label, ranges, options, None, seeds) for label, ranges, options in
+            conditions(spec, randomized=randomized, one_at_a_time=one_at_a_time)]
+    if with_variants:
+        vs = list(seeds)[:variant_seeds] if variant_seeds else list(seeds)
+        todo += [(label, None, None, kw, vs) for label, kw in variants(spec)]
     records = []
-    for label, ranges, options in conditions(spec, randomized=randomized,
-                                             one_at_a_time=one_at_a_time):
+    for label, ranges, options, extra, seeds_c in todo:
         for c in candidates:
-            env = spec.make_env(ranges, max_episode_steps)
+            env = spec.make_env(ranges, max_episode_steps, extra)
             try:
-                for s in seeds:
+                for s in seeds_c:
                     rec = episode_metrics(env, c.act, int(s), options)
                     rec.update(condition=label, policy=c.name,
                                budget_env_steps=c.budget_env_steps, budget_note=c.budget_note)
@@ -271,7 +343,7 @@ def evaluate(spec: EvalSpec, candidates: Sequence[Candidate], seeds: Sequence[in
             finally:
                 env.close()
             log(f"  {label:>24}  {c.name:<32} return "
-                f"{np.mean([r['return'] for r in records[-len(seeds):]]):9.2f}", flush=True)
+                f"{np.mean([r['return'] for r in records[-len(seeds_c):]]):9.2f}", flush=True)
     return records
 
 
@@ -298,8 +370,8 @@ def summarize(records: Sequence[dict], keys: Sequence[str] = ("condition", "poli
         row["budget_env_steps"] = budgets.pop() if len(budgets) == 1 else "varies"
         row["budget_note"] = rs[0].get("budget_note", "")
         for name in ("return", "speed_mm_s", "air_nl", "air_nl_per_m", "cost_of_transport",
-                     "glide_mm", "final_error_mm"):
-            row[name + "_mean"], row[name + "_std"] = _ms(r[name] for r in rs)
+                     "glide_mm", "final_error_mm", "command_hz", "command_kpa_mean"):
+            row[name + "_mean"], row[name + "_std"] = _ms(r.get(name, math.nan) for r in rs)
         e = np.asarray([r["final_error_mm"] for r in rs], dtype=float)
         ok = e[np.isfinite(e)]
         row["success"] = float(np.mean(ok < SUCCESS_MM)) if ok.size else math.nan
@@ -325,10 +397,11 @@ def format_table(rows: Sequence[dict], kind: str, keys: Sequence[str] = ("condit
     arm (cells are strings)."""
     if kind == "worm":
         cols = [*keys, "budget (env steps)", "episodes", "return", "speed mm/s", "air NL/m",
-                "cost of transport", "glide mm", "failures"]
+                "cost of transport", "gait Hz", "mean command kPa", "glide mm", "failures"]
         cells = [[*(str(r[k]) for k in keys), _budget(r), str(r["episodes"]), _pm(r, "return"),
                   _pm(r, "speed_mm_s"), _pm(r, "air_nl_per_m", 2),
-                  _pm(r, "cost_of_transport", 2), _pm(r, "glide_mm"), str(r["failures"])]
+                  _pm(r, "cost_of_transport", 2), _pm(r, "command_hz", 2),
+                  _pm(r, "command_kpa_mean"), _pm(r, "glide_mm"), str(r["failures"])]
                  for r in rows]
     else:
         cols = [*keys, "budget (env steps)", "episodes", f"success < {SUCCESS_MM:g} mm",

@@ -208,3 +208,55 @@ def test_air_and_cost_of_transport_from_the_info(cumulative):
     assert m["air_nl_per_m"] == pytest.approx(1.0 / 4e-3)
     assert m["energy_j"] == pytest.approx(8.0)
     assert m["cost_of_transport"] == pytest.approx(8.0 / (2.0 * 9.81 * 4e-3))
+
+
+def test_dominant_hz_of_a_travelling_wave():
+    """A 6-muscle square travelling wave of period 0.4 s (lag 1/6), 500 steps of 0.02 s: 2.5 Hz
+    (a bin of the 0.1 Hz grid); the peak moves with the period; constant commands have none."""
+    from hpam_robot.control.gait import TravellingWave
+    from hpam_robot.learning.evaluation import dominant_hz
+
+    t = 0.02 * np.arange(1, 501)
+    for period, hz in ((0.4, 2.5), (1.0, 1.0), (0.2, 5.0)):
+        g = TravellingWave(period_s=period, phase_lag=1 / 6, duty=1 / 3, pressure_kpa=50.0)
+        c = np.array([g.command_kpa(ti, 6) for ti in t])
+        assert dominant_hz(c, 0.02) == pytest.approx(hz, abs=1e-9)
+    assert np.isnan(dominant_hz(np.full((500, 6), 20.0), 0.02))
+    assert np.isnan(dominant_hz(np.zeros((3, 6)), 0.02))
+
+
+def test_variants_change_one_part_each():
+    """Worm-v2's variants are the v2 config with one field changed (pipe radius by 1.5 mm, the
+    line's valve C or tube length); Arm-v2's are gas models of the changed line, and the
+    evaluation runs them: the smaller valve draws less air in the first steps of a fill."""
+    from dataclasses import fields
+
+    from hpam_robot.envs.worm_v2 import v2_config
+    from hpam_robot.learning.evaluation import Candidate, EvalSpec, evaluate, variants
+    from hpam_robot.robots.arm_parts import v2_gas
+
+    base = v2_config(n_muscles=2)
+    vs = variants(EvalSpec("hpam/Worm-v2", {"n_segments": 2}))
+    assert [v[0] for v in vs] == ["pipe radius 28.5 mm", "pipe radius 31.5 mm", "valve C x 0.5",
+                                  "valve C x 2", "tube 0.5 m", "tube 2 m"]
+    for label, kw in vs:
+        cfg = kw["worm_config"]
+        diff = {f.name for f in fields(cfg) if f.name != "sources"
+                and getattr(cfg, f.name) != getattr(base, f.name)}
+        assert diff == ({"pipe_radius_m"} if label.startswith("pipe") else {"line", "gas"}), label
+    assert vs[0][1]["worm_config"].pipe_radius_m == pytest.approx(base.pipe_radius_m - 1.5e-3)
+    assert vs[3][1]["worm_config"].line.conductance_scale == 2.0
+    assert vs[5][1]["worm_config"].line.tube_length_m == 2.0
+    assert variants(EvalSpec("hpam/Worm-v0")) == []
+
+    spec = EvalSpec("hpam/Arm-v2", {"n_segments": 1}, max_episode_steps=3)
+    arm = variants(spec)
+    assert [v[0] for v in arm] == ["valve C x 0.5", "valve C x 2", "tube 0.5 m", "tube 2 m"]
+    assert arm[0][1]["gas"] != v2_gas()
+    full = Candidate("full", lambda obs, info: np.ones(3, dtype=np.float32))
+    recs = evaluate(spec, [full], [20000, 20001], randomized=False, with_variants=True,
+                    variant_seeds=1)
+    by = {r["condition"]: r for r in recs if r["seed"] == 20000}
+    assert set(by) == {"default", *(v[0] for v in arm)}
+    assert sum(r["condition"] == "valve C x 2" for r in recs) == 1  # variant_seeds
+    assert by["valve C x 0.5"]["air_nl"] < by["default"]["air_nl"] < by["valve C x 2"]["air_nl"]
