@@ -25,6 +25,11 @@ STEP_CHUNK = 1000
 loaded core, so Ctrl-C (handled between calls) is answered within a second."""
 
 
+AIR_VALUES = 3
+"""Values of the plugin's air meter per actuator (HPAM_AIR in hpam_muscle.c): gas mass when last
+metered, mass drawn, mass vented (kg)."""
+
+
 def _strided(arr: NDArray, ids: NDArray) -> NDArray:
     """A view of arr[ids] when ids are evenly spaced and increasing (else ValueError)."""
     if ids.size == 1:
@@ -45,7 +50,8 @@ class EngineBank(TendonReadouts):
         The curves the model's plugin data came from (for readouts such as ``eps_max``).
     muscles : sequence of actuator names or ids, one per muscle (plugin actuators on tendons)
 
-    Live views (valid for the life of ``data``): ``command_kpa`` (n,), ``pressure_kpa`` (n,).
+    Live views (valid for the life of ``data``): ``command_kpa`` (n,), ``pressure_kpa`` (n,),
+    ``air_state`` (n, 3) with the gas model (the plugin's air meter, else None).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, curves: MuscleCurves,
@@ -89,8 +95,24 @@ class EngineBank(TendonReadouts):
             raise ValueError("chamber is required exactly when the muscles run the gas model "
                              "(dyntype user)")
         self.chamber = chamber
+        self.air_state = self._air_state(model, data) if gas_dyn else None
         self.command_kpa = _strided(data.ctrl, self.actuator_ids)
         self._force = _strided(data.actuator_force, model.actuator_outadr[self.actuator_ids])
+
+    def _air_state(self, model: mujoco.MjModel, data: mujoco.MjData) -> NDArray | None:
+        """The plugin's air meter of the muscles (a live (n, 3) view of ``data.plugin_state``:
+        the chamber's gas mass when last metered, kg (NaN: not yet), the mass drawn from the
+        supply and the mass vented, kg; ``hpam_muscle.c``, hpam_nstate), or None when the
+        muscles' plugin instance keeps none."""
+        inst = model.actuator_plugin[self.actuator_ids]
+        if not np.all(inst == inst[0]):
+            return None
+        i = int(inst[0])
+        adr, num = int(model.plugin_stateadr[i]), int(model.plugin_statenum[i])
+        if num != AIR_VALUES * model.nu:
+            return None
+        rows = data.plugin_state[adr:adr + num].reshape(model.nu, AIR_VALUES)
+        return _strided(rows, self.actuator_ids)
 
     # ---- commands and state ------------------------------------------------------------------
     def set_command(self, p_kpa) -> None:
@@ -136,4 +158,4 @@ class EngineBank(TendonReadouts):
         return -self._force
 
 
-__all__ = ["EngineBank"]
+__all__ = ["AIR_VALUES", "EngineBank"]

@@ -233,10 +233,25 @@ static const mjtNum* hpam_current(const mjModel* m, hpam_instance* s, const mjtN
   return h;
 }
 
+/* whether instance has the gas model (its "gas" config attribute is set) */
+static int hpam_has_gas(const mjModel* m, int instance) {
+  const char* g = mj_getPluginConfig(m, instance, "gas");
+  return g && g[0];
+}
+
+/* The pressures are actuator activations, MuJoCo's own state. With the gas model the instance
+   also keeps an air meter in its plugin state (part of mjData's state: saved, restored and
+   batched with it): HPAM_AIR values per actuator of the model, in actuator order (the rows of
+   actuators that are not this instance's muscles stay unused: the model's actuators are known
+   when the state is sized, their plugin ids not yet):
+     [0] the chamber's gas mass (kg) when last metered, NaN: not yet (set at the next forward)
+     [1] mass drawn from the supply (kg: the sum of the physics steps' gains)
+     [2] mass vented (kg: the sum of the steps' losses)
+   metered after every time integration (hpam_advance), as the Python AirMeter
+   (hpam_robot.analysis.air) does after every physics step. Without the gas model: no state. */
+#define HPAM_AIR 3
 static int hpam_nstate(const mjModel* m, int instance) {
-  (void)m;
-  (void)instance;
-  return 0; /* the pressures are actuator activations, MuJoCo's own state */
+  return hpam_has_gas(m, instance) ? HPAM_AIR * (int)m->nactuator : 0;
 }
 
 /* check the model's actuators of this instance and its curves; 0 on success */
@@ -394,10 +409,14 @@ static void hpam_copy(mjData* dest, const mjModel* m, const mjData* src, int ins
 }
 
 static void hpam_reset(const mjModel* m, mjtNum* plugin_state, void* plugin_data, int instance) {
-  (void)m;
-  (void)plugin_state;
   (void)plugin_data;
-  (void)instance;
+  if (!plugin_state) return;
+  const mjtSize n = m->plugin_statenum[instance] / HPAM_AIR;
+  for (mjtSize k = 0; k < n; k++) { /* nothing metered yet: the next forward sets the mass */
+    plugin_state[HPAM_AIR * k] = NAN;
+    plugin_state[HPAM_AIR * k + 1] = 0.0;
+    plugin_state[HPAM_AIR * k + 2] = 0.0;
+  }
 }
 
 /* MuJoCo's test of a control: NaN, inf or beyond mjMAXVAL */
@@ -623,6 +642,53 @@ static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, doubl
   return (num / den) * 1e-3;
 }
 
+/* gas mass (kg) of a chamber (muscle + tube) at pressure p (kPa) and tendon length L (m): the
+   ideal gas P V / (R_s T) at the volume the rate uses (ChamberModel.air_mass_kg) */
+static double hpam_air_mass(const mjtNum* g, double p, double L) {
+  const int n_e = (int)g[HPAM_GAS_N_E];
+  const double x_hi = g[HPAM_GAS_X_HI], y_hi = g[HPAM_GAS_Y_HI];
+  const mjtNum* cells = g + HPAM_GAS_HEADER;
+  double x = L * g[HPAM_GAS_A1] + g[HPAM_GAS_A0];
+  if (!(x >= 0.0)) x = 0.0; /* NaN -> 0: never index outside the table */
+  if (x > x_hi) x = x_hi;
+  double y = p * g[HPAM_GAS_INV_DP];
+  if (!(y >= 0.0)) y = 0.0;
+  if (y > y_hi) y = y_hi;
+  int ix = (int)x, iy = (int)y;
+  double fx = x - (double)ix, fy = y - (double)iy;
+  const mjtNum* c = cells + 4 * ((size_t)iy * (size_t)(n_e + 1) + (size_t)ix);
+  double v = c[0] + fx * c[1];
+  v = v + fy * c[2];
+  v = v + (fx * fy) * c[3];
+  return (p + g[HPAM_GAS_P_ATM]) * 1e3 * (v + g[HPAM_GAS_V_TUBE]) / g[HPAM_GAS_RT];
+}
+
+/* the air meter in the instance's state (hpam_nstate): each muscle's gas mass now against the
+   last metered one; init: only set the masses not metered yet (NaN) */
+static void hpam_meter(const mjModel* m, mjData* d, int instance, const mjtNum* g, int init) {
+  if (m->plugin_statenum[instance] != HPAM_AIR * m->nactuator) return;
+  mjtNum* st = d->plugin_state + m->plugin_stateadr[instance];
+  for (int i = 0; i < m->nactuator; i++) {
+    if (m->actuator_plugin[i] != instance || m->actuator_trntype[i] != mjTRN_TENDON) continue;
+    mjtNum* a = st + HPAM_AIR * i;
+    if (init && !isnan(a[0])) continue;
+    double mass = hpam_air_mass(g, d->act[m->actuator_actadr[i]],
+                                d->actuator_length[m->actuator_outadr[i]]);
+    if (!isnan(a[0])) {
+      double dm = mass - a[0]; /* a NaN stays in both sums, as in the Python meter */
+      if (isnan(dm)) {
+        a[1] += dm;
+        a[2] += dm;
+      } else if (dm > 0.0) {
+        a[1] += dm;
+      } else {
+        a[2] -= dm;
+      }
+    }
+    a[0] = mass;
+  }
+}
+
 static void hpam_act_dot(const mjModel* m, mjData* d, int instance) {
   hpam_instance* s = (hpam_instance*)d->plugin_data[instance];
   if (!s || s->gas < 0) return;
@@ -652,6 +718,17 @@ static void hpam_act_dot(const mjModel* m, mjData* d, int instance) {
       d->act_dot[adr + 1] = dt > 0.0 ? (D - d->act[adr + 1]) / dt : 0.0;
     }
   }
+  if (ok) hpam_meter(m, d, instance, g, 1); /* after a reset: the mass to meter from */
+}
+
+/* after every time integration: the chambers' new pressures (act) at the lengths the step used
+   (actuator_length is computed before integration), as the Python meter reads them after
+   mj_step */
+static void hpam_advance(const mjModel* m, mjData* d, int instance) {
+  hpam_instance* s = (hpam_instance*)d->plugin_data[instance];
+  if (!s || s->gas < 0) return;
+  const mjtNum* g = NULL;
+  if (hpam_current(m, s, &g)) hpam_meter(m, d, instance, g, 0);
 }
 
 mjPLUGIN_LIB_INIT(hpam_muscle) {
@@ -668,5 +745,6 @@ mjPLUGIN_LIB_INIT(hpam_muscle) {
   plugin.reset = hpam_reset;
   plugin.compute = hpam_compute;
   plugin.actuator_act_dot = hpam_act_dot;
+  plugin.advance = hpam_advance;
   mjp_registerPlugin(&plugin);
 }

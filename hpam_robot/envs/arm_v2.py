@@ -84,9 +84,10 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from ..actuation.chamber import ChamberModel
 from ..actuation.fibers import StrengthWatch
 from ..actuation.pneumatics import GasConfig
-from ..analysis.air import normal_litres, supply_exergy_j
+from ..analysis.air import AirLedger, AirMeter
 from ..robots.arm import ARM_V2_CHANGES, ArmConfig
 from ..robots.arm_parts import ARM_V2_LINE, v2_gas
 from . import _common, arm_v0
@@ -127,10 +128,22 @@ class ArmEnv(arm_v0.ArmEnv):
         low[2 * m:3 * m] = -self._meter_gas.atmosphere_kpa
         high[2 * m:3 * m] = 2.0 * self.p_kpa_max
         self.observation_space = spaces.Box(low, high, dtype=np.float64)
-        self._air_kg = np.zeros(self.n_muscles)
-        self._air_nl_episode = 0.0
-        self._energy_j_episode = 0.0
         self._strength = StrengthWatch("Arm-v2")
+        self._new_meter()
+
+    def _new_meter(self) -> None:
+        chamber = self.robot.chamber
+        if chamber is None:  # the lag: meter with v2's tube and gas constants
+            chamber = ChamberModel(self._meter_gas, self.bank.curves)
+        # metered here, after the step's observation (arm_v0's mj_forward: the new lengths),
+        # net per step (the module docstring)
+        self.meter = AirMeter(chamber, self.bank, engine=False)
+        self._air = AirLedger(self._meter_gas, self.dt)
+        self._fiber_strength_mpa = self.robot.fiber_strength_mpa
+
+    def _robot_built(self) -> None:
+        super()._robot_built()
+        self._new_meter()
 
     # ---- air, fibers, contact ------------------------------------------------------------------
     @property
@@ -138,32 +151,21 @@ class ArmEnv(arm_v0.ArmEnv):
         """The volumes that meter the air: the gas model's, or v2's tube with the lag."""
         return self.config.gas if self.config.gas is not None else _V2_GAS
 
-    def _air_now(self) -> NDArray:
-        return self.robot.air_mass_kg(self._meter_gas)
-
     def _v2_info(self, info: dict, air_step_kg: NDArray) -> dict:
-        drawn_kg = float(np.sum(np.maximum(air_step_kg, 0.0)))
-        drawn_nl = float(normal_litres(drawn_kg))
-        self._air_nl_episode += drawn_nl
-        g = self._meter_gas
-        self._energy_j_episode += float(supply_exergy_j(drawn_kg, g.supply_kpa,
-                                                        g.atmosphere_kpa, g.rt_j_kg))
+        """The step's air (``air_step_kg``: each muscle's net gain over the step, kg; what it
+        gained is what it drew) and the fibers and contact in info."""
+        info = self._air.step(info, air_step_kg, np.maximum(air_step_kg, 0.0))
         sigma = self.robot.fiber_stress_mpa()
-        strength = self.robot.fiber_strength_mpa
-        over = self._strength.check(sigma, strength, self.data.time)
-        info.update(air_mass_flow_kg_s=air_step_kg / self.dt, air_nl=drawn_nl,
-                    air_nl_episode=self._air_nl_episode,
-                    supply_energy_j_episode=self._energy_j_episode, fiber_stress_mpa=sigma,
-                    fiber_over_strength=over,
+        over = self._strength.check(sigma, self._fiber_strength_mpa, self.data.time)
+        info.update(fiber_stress_mpa=sigma, fiber_over_strength=over,
                     neighbour_gap_min_m=float(self.robot.neighbour_gap_m().min()),
                     at_contact=int(self.robot.at_contact_stop().sum()))
         return info
 
     def _reset_robot(self, options: dict):
         obs, info = super()._reset_robot(options)
-        self._air_kg = self._air_now()
-        self._air_nl_episode = 0.0
-        self._energy_j_episode = 0.0
+        self.meter.reset()
+        self._air.reset()
         self._strength.reset()
         info = self._v2_info(info, np.zeros(self.n_muscles))
         info["reward_air"] = 0.0
@@ -171,13 +173,7 @@ class ArmEnv(arm_v0.ArmEnv):
 
     def _outcome(self, cmd: NDArray, reason: str):
         obs, reward, info = super()._outcome(cmd, reason)
-        air = self._air_now()
-        step_kg = air - self._air_kg
-        if not np.all(np.isfinite(step_kg)):
-            step_kg = np.zeros_like(step_kg)
-        else:
-            self._air_kg = air
-        info = self._v2_info(info, step_kg)
+        info = self._v2_info(info, self.meter.take()[0])  # net per step (module docstring)
         r_air = -self.air_cost_weight * info["air_nl"]
         info["reward_air"] = r_air
         return obs, reward + r_air, info

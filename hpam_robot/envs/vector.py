@@ -219,7 +219,8 @@ class WormVectorEnv(MuscleVectorEnv):
 
 class WormV2VectorEnv(MuscleVectorEnv):
     """``hpam/Worm-v2`` as a native vector env (:class:`~hpam_robot.envs.worm_v2.WormEnv`; the
-    air is metered once per env step here, see ``WormEnv._step_air``)."""
+    plugin meters the air after every physics step in each world's state, as in the single
+    env)."""
 
     env_class = WormEnvV2
 

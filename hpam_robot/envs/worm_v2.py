@@ -29,8 +29,10 @@ Per step (dt = ``frame_skip * timestep_s``):
     reward_air     = -air_cost_weight * air_nl                                  [mm per NL]
 
 ``air_nl``: the normal litres (ANR) the muscles drew from the supply during the step (the
-gas a chamber gains; vented gas is not credited back). Default ``air_cost_weight`` 5 mm per NL
-(a task choice: a fill of one muscle, ~0.1 NL, costs 0.5 mm).
+gas a chamber gains over each physics step, metered in the plugin after every ``mj_step``,
+:class:`hpam_robot.analysis.air.AirMeter`; vented gas is not credited back). The same in a
+native vector env (the meter is part of each world's state). Default ``air_cost_weight`` 5 mm
+per NL (a task choice: a fill of one muscle, ~0.1 NL, costs 0.5 mm).
 
 ## Info (besides v0's)
 
@@ -57,7 +59,9 @@ setpoint.
 
 ## Version History
 
-- v2: the faithful physics above (issue 21); reward charges air.
+- v2: the faithful physics above (issue 21); reward charges air. Issue 22: the air metered
+  after every physics step in the plugin (it was every 1 ms of physics, in Python, and once per
+  env step in the native vector env, which undercounted a fill and vent within one step).
 - v1, v0: see :class:`hpam_robot.envs.worm_v0.WormEnv`.
 """
 
@@ -73,7 +77,7 @@ from hpam_core import MuscleDesign, preset
 
 from ..actuation.chamber import ChamberModel
 from ..actuation.fibers import StrengthWatch, fiber_strength_mpa, fiber_stress_mpa
-from ..analysis.air import AirMeter, normal_litres, supply_exergy_j
+from ..analysis.air import AirLedger, AirMeter
 from ..robots.worm import WormConfig
 from ..robots.worm_parts import V2_LINE, worm_v2_changes
 from . import _common
@@ -81,9 +85,10 @@ from .worm_v0 import WormEnv as WormEnvV0
 
 PNEUMATICS = ("gas", "lag")
 METER_PERIOD_S = 1e-3
-"""The air meter reads the chambers every this many seconds of physics (at least every physics
-step): a chamber that fills and vents within it counts only the net change (the regulator's
-fill or relief lasts tens of ms); reading every 1e-4 s step costs 4x the run time."""
+"""Without the in-engine meter (``actuation="numpy"``), the air meter reads the chambers every
+this many seconds of physics (at least every physics step): a chamber that fills and vents
+within it counts only the net change (the regulator's fill or relief lasts tens of ms). The
+engine's plugin meters after every physics step, in C."""
 
 
 def v2_config(design=None, n_muscles: int = 6, **changes) -> WormConfig:
@@ -140,63 +145,44 @@ class WormEnv(WormEnvV0):
             chamber = ChamberModel(V2_LINE.gas_config(), self.bank.curves)
         self.meter = AirMeter(chamber, self.bank)
         self._meter_steps = max(1, round(METER_PERIOD_S / self.config.timestep_s))
-        self._air_nl_episode = 0.0
+        self._air = AirLedger(chamber.gas, self.dt)
         self._strength = StrengthWatch("Worm-v2")
+        self._fiber_strength_mpa = fiber_strength_mpa(self.bank.curves.table)
 
     def _robot_built(self) -> None:
         super()._robot_built()
         self._new_meter()
 
-    # ---- the step: one physics step at a time, the meter after each ----------------------------
+    # ---- the step: the air metered after every physics step ------------------------------------
     def step(self, action):
+        if self.meter.in_engine:  # the plugin meters, in C: the base's step
+            return super().step(action)
         cmd = self._command_from(action)
-        m0 = self.meter.mass_kg()
-        s0 = self.meter.supply_kg.copy()
         left = self.frame_skip
-        while left > 0:  # the meter every METER_PERIOD_S of physics
+        while left > 0:  # the Python meter every METER_PERIOD_S of physics
             k = min(self._meter_steps, left)
             self.robot.step(k)
             self.meter.update()
             left -= k
-        self._metered = (self.meter.mass_kg() - m0, self.meter.supply_kg - s0)
-        return self._after_physics(cmd)
-
-    def _step_air(self) -> tuple[NDArray, NDArray]:
-        """(net mass change, mass drawn) of each chamber over the step just taken (kg): the
-        per-physics-step meter of :meth:`step`, or, after physics stepped elsewhere (a native
-        vector env's batch), the meter's once-per-env-step update (drawn = the net gain: a
-        chamber that fills and vents within one env step is undercounted)."""
-        out = getattr(self, "_metered", None)
-        self._metered = None
-        if out is not None:
-            return out
-        s0 = self.meter.supply_kg.copy()
-        dm = self.meter.update()
-        return dm, self.meter.supply_kg - s0
+        out = self._after_physics(cmd)
+        if self.render_mode == "human":
+            self.render()
+        return out
 
     def _v2_info(self, info: dict, dm_kg: NDArray, drawn_kg: NDArray) -> dict:
-        if not (np.all(np.isfinite(dm_kg)) and np.all(np.isfinite(drawn_kg))):
-            dm_kg, drawn_kg = np.zeros_like(dm_kg), np.zeros_like(drawn_kg)
-        drawn_nl = float(normal_litres(drawn_kg.sum()))
-        self._air_nl_episode += drawn_nl
-        g = self.meter.chamber.gas
-        energy = float(supply_exergy_j(self.meter.supply_kg.sum(), g.supply_kpa,
-                                       g.atmosphere_kpa, g.rt_j_kg))
+        """The step's air (``dm_kg`` net, ``drawn_kg`` drawn, per muscle) and fibers in info."""
+        info = self._air.step(info, dm_kg, drawn_kg)
         b = self.bank
         sigma = fiber_stress_mpa(b.curves.table, self.config.muscle_design, b.eps, b.force_n,
                                  b.pressure_kpa)
-        strength = fiber_strength_mpa(b.curves.table)
-        over = self._strength.check(sigma, strength, self.data.time)
-        info.update(air_mass_flow_kg_s=dm_kg / self.dt, air_nl=drawn_nl,
-                    air_nl_episode=self._air_nl_episode, supply_energy_j_episode=energy,
-                    fiber_stress_mpa=np.asarray(sigma, dtype=float), fiber_over_strength=over)
+        over = self._strength.check(sigma, self._fiber_strength_mpa, self.data.time)
+        info.update(fiber_stress_mpa=np.asarray(sigma, dtype=float), fiber_over_strength=over)
         return info
 
     def _reset_robot(self, options: dict):
         obs, info = super()._reset_robot(options)
         self.meter.reset()
-        self._metered = None
-        self._air_nl_episode = 0.0
+        self._air.reset()
         self._strength.reset()
         z = np.zeros(self.n)
         info = self._v2_info(info, z, z)
@@ -205,7 +191,9 @@ class WormEnv(WormEnvV0):
 
     def _outcome(self, cmd: NDArray, reason: str):
         obs, reward, info = super()._outcome(cmd, reason)
-        info = self._v2_info(info, *self._step_air())
+        # the air since the last step, however the physics was stepped (this env's step, or a
+        # native vector env's batch: the plugin's meter travels with the world's state)
+        info = self._v2_info(info, *self.meter.take())
         r_air = -self.air_cost_weight * info["air_nl"]
         info["reward_air"] = r_air
         return obs, reward + r_air, info

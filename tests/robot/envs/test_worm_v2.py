@@ -8,19 +8,20 @@ import os
 import warnings
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 import pytest
 
 import hpam_robot  # noqa: F401  (registers the envs)
 from hpam_robot.actuation.pneumatics import GasConfig, net_inflow_kg_s
 from hpam_robot.actuation.valves import VALVES, PneumaticLine
-from hpam_robot.envs import worm_v2
 from hpam_robot.envs.worm_v2 import WormEnv, v2_config
 from hpam_robot.robots.worm import Worm, WormConfig
 from hpam_robot.robots.worm_parts import WORM_SPRING, TubeBundle
 
 RES = {"n_p": 4, "n_eps": 6}  # coarse tables: built in seconds (the physics, not the figures)
 KW = {"n_segments": 2, "table_resolution": RES, "control_period_s": 0.01}
+STATE = mujoco.mjtState.mjSTATE_INTEGRATION
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -177,7 +178,7 @@ def test_fiber_stress_reported_and_over_strength_flagged_once(env, monkeypatch):
         sig = (f + 1e-3 * p * math.pi * d.r_mm ** 2) / (
             d.n_fibers * math.pi * d.fiber_diameter_mm ** 2 / 4 * d.h_max_mm / d.fiber_length_mm)
         np.testing.assert_allclose(info["fiber_stress_mpa"], sig, rtol=1e-12)
-    monkeypatch.setattr(worm_v2, "fiber_strength_mpa", lambda table: 1e-3)  # all "over"
+    monkeypatch.setattr(env, "_fiber_strength_mpa", 1e-3)  # all "over" (read once per robot)
     for _ in range(2):
         env.reset(seed=4)
         with warnings.catch_warnings(record=True) as rec:
@@ -234,14 +235,65 @@ def test_passes_gymnasium_env_checker():
     e.close()
 
 
-def test_native_vector_env_meters_air_per_env_step():
+def test_native_vector_env_meters_air_as_the_single_env():
+    """The native vector env's air (and every other output) bit for bit that of single envs
+    for the same actions, through autoresets: the plugin meters after every physics step in
+    each world's state (it metered once per env step, and undercounted a muscle that filled
+    and vented within one step: here the wave's 20 ms fills and vents do)."""
+    kw = {**KW, "max_episode_steps": 4}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         venv = gym.make_vec("hpam/Worm-v2", num_envs=2, vectorization_mode="vector_entry_point",
-                            num_threads=1, **KW)
-        venv.reset(seed=0)
-        for _ in range(3):
-            _, r, _, _, info = venv.step(np.ones((2, 2), dtype=np.float32))
-    assert np.all(info["air_nl"] > 0.0) and info["fiber_stress_mpa"].shape == (2, 2)
-    np.testing.assert_allclose(r, info["reward_forward"] - 5.0 * info["air_nl"])
+                            num_threads=2, **kw)
+        ref = gym.vector.SyncVectorEnv([lambda: gym.make("hpam/Worm-v2", **kw)] * 2)
+    assert venv.unwrapped.envs[0].meter.in_engine
+    for v in (venv, ref):
+        v.reset(seed=0)
+    drawn = np.zeros(2)
+    for t in range(9):
+        a = np.stack([_wave(t, 2), _wave(t + 7, 2)]).astype(np.float32)
+        out, want = venv.step(a), ref.step(a)
+        for x, y in zip(out[:4], want[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert set(out[4]) == set(want[4])
+        for key in want[4]:
+            np.testing.assert_array_equal(np.asarray(out[4][key]), np.asarray(want[4][key]),
+                                          err_msg=key)
+        drawn += out[4]["air_nl"]
+    assert np.all(drawn > 0.0) and out[4]["fiber_stress_mpa"].shape == (2, 2)
+    np.testing.assert_allclose(out[1], out[4]["reward_forward"] - 5.0 * out[4]["air_nl"])
     venv.close()
+    ref.close()
+
+
+def test_in_engine_meter_is_the_python_meter():
+    """The plugin's meter (after every physics step, in C) against the Python AirMeter updated
+    after every physics step on the same trajectory: drawn and vented to rounding, and they
+    telescope to the mass change."""
+    from hpam_robot.analysis.air import AirMeter
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        e = WormEnv(**KW)
+    e.reset(seed=5)
+    py = AirMeter(e.meter.chamber, e.bank, engine=False)
+    assert e.meter.in_engine and not py.in_engine
+    m0 = py.mass_kg()
+    for t in range(400):
+        e.robot.set_pressures(50.0 * (_wave(t // 20, e.n) > 0))
+        e.robot.step(1)
+        py.update()
+    scale = py.supply_kg.sum()
+    assert scale > 0 and py.vented_kg.sum() > 0
+    np.testing.assert_allclose(e.meter.supply_kg, py.supply_kg, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(e.meter.vented_kg, py.vented_kg, rtol=0, atol=1e-12 * scale)
+    net = e.meter.supply_kg - e.meter.vented_kg
+    np.testing.assert_allclose(net, py.mass_kg() - m0, rtol=0, atol=1e-12 * scale)
+    # the meter is the data's state: restored with it
+    state = np.empty(mujoco.mj_stateSize(e.model, STATE))
+    mujoco.mj_getState(e.model, e.data, state, STATE)
+    before = e.meter.supply_kg
+    e.robot.step(50)
+    mujoco.mj_setState(e.model, e.data, state, STATE)
+    np.testing.assert_array_equal(e.meter.supply_kg, before)
+    e.close()
