@@ -5,7 +5,7 @@ Tables printed:
    muscle), three directions, today's arm beside the v0 arm (10 N preload);
 2. tip stiffness against pressure: settled secant F / deflection at 1 N and 5 N (+x), the static
    linearisation J K^-1 J^T and the force-table-slope estimate (1.5 k rho^2 per segment);
-3. the vented muscle's elastic constants from its fibers and rubber (hpam_core.vented);
+3. the vented muscle's elastic constants from its fibers and rubber (hpam_core.model.vented);
 4. sensitivity of the 1 N / 5 N deflections (+x) to the assumptions that decide them: hinge
    stiffness (the vented muscles' own bending), axial return spring, preload;
 5. Arm-v2 (issue 21): its deflections beside v1's with each stated component's share of the
@@ -29,7 +29,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from hpam_core import preset
-from hpam_core.vented import vented_stiffness
+from hpam_core.model.vented import vented_stiffness
 from hpam_robot.analysis.arm_stiffness import (
     DIRECTIONS,
     antagonistic_bending_nm_per_rad,
@@ -89,7 +89,7 @@ def stiffness_vs_pressure(cv, quick: bool) -> None:
 def vented_constants() -> None:
     d = preset("table1-a60")
     v = vented_stiffness(d)
-    print("\n== The vented Table 1 muscle's elastic constants (hpam_core.vented)")
+    print("\n== The vented Table 1 muscle's elastic constants (hpam_core.model.vented)")
     rows = [
         ("fiber shell in tension (N/m)", 1e3 * v.fiber_axial_n_per_mm),
         ("fibers buckle at (N, all 60)", v.fiber_buckling_n),

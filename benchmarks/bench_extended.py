@@ -52,7 +52,7 @@ import warnings
 from scipy.integrate import quad
 
 from hpam_core import preset, solve
-from hpam_core.design import MuscleDesign
+from hpam_core.model.design import MuscleDesign
 from hpam_core.solver.extended import FIBER_STRENGTH_MPA
 
 P_KPA = 50.0

@@ -6,14 +6,14 @@ explanations apart (issue 24).
     python benchmarks/bench_fiber_laws.py --section cycle --figure fiber_cycle.png --step 2.5
 
 Sections
-  laws    Table 1 a60 at 50 kPa under each fiber law (hpam_core.fiber: inextensible, linear
+  laws    Table 1 a60 at 50 kPa under each fiber law (hpam_core.model.fiber: inextensible, linear
           elastic, superelastic NiTi; the last also with the rubber scale that puts its free
           contraction on the measured 15.1 %): the force at eps = 0 (unbounded for inextensible
           fibers: F at eps = 0.01 is printed), the free contraction, the largest fiber stress
           at both points and whether it exceeds the strength (1068 MPa), beside the measured
           184 N and 15.1 %.
   cycle   For each explanation of the gap between the model (21.6 %, 668 N at eps 0.01) and
-          the measurements that the calibration fits (hpam_core.calibration; fitted here, in
+          the measurements that the calibration fits (hpam_core.calibration.fit; fitted here, in
           this run): rubber scale (inextensible); rubber scale + fiber modulus (elastic fibers,
           both points); slack + rubber (elastic, both points); slack alone (elastic, both
           points, least squares); the superelastic fiber with the rubber scale fitted to the
@@ -66,7 +66,7 @@ from hpam_core import (
     pressure_cycle,
     solve,
 )
-from hpam_core.calibration import PAPER_HPAM, PAPER_HPAM_BOTH, apply, calibrate
+from hpam_core.calibration.fit import PAPER_HPAM, PAPER_HPAM_BOTH, apply, calibrate
 
 P_KPA = 50.0
 MEASURED_F_N = 184.0
@@ -174,7 +174,7 @@ def section_cycle(base, step: float, figure: str | None) -> None:
           f"{sup.p_kpa[ps.size:][int(np.argmax(sup.transformed[ps.size:] < 0.5))]:g} kPa")
     print(f"  ({len(curves)} cycles x {2 * ps.size - 1} free-contraction solves, {cpu:.1f} s CPU)")
     if figure:
-        from hpam_core.figures import _mpl, _save
+        from hpam_core.drawing.figures import _mpl, _save
 
         Figure = _mpl()
         fig = Figure(figsize=(7.5, 5))

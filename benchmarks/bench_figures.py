@@ -16,7 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
-from hpam_core.figures import FIGURES, make_figures
+from hpam_core.drawing.figures import FIGURES, make_figures
 
 
 def main() -> int:

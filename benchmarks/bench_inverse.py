@@ -27,7 +27,8 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hpam_core import preset
-from hpam_core.executors import open_executor
+from hpam_core.infra.executors import open_executor
+from hpam_core.infra.text import format_table
 from hpam_core.inverse import (
     DesignProblem,
     ForceTarget,
@@ -40,7 +41,6 @@ from hpam_core.inverse import (
 )
 from hpam_core.inverse.report import summary
 from hpam_core.inverse.search import solves_to_reach
-from hpam_core.text import format_table
 
 TOL = 1e-3
 SPECS = {

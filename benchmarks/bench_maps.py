@@ -35,9 +35,9 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hpam_core import preset
-from hpam_core.executors import open_executor
+from hpam_core.infra.executors import open_executor
+from hpam_core.infra.text import format_table
 from hpam_core.maps import MapSpec, build_map, sample
-from hpam_core.text import format_table
 
 RANGES = {"h_over_r": (1.0, 5.0), "alpha_deg": (0.0, 150.0), "t_mm": (0.0, 1.5),
           "n_fibers": (20, 100), "fiber_diameter_mm": (0.05, 0.1), "r_mm": (10.0, 30.0)}
@@ -62,7 +62,7 @@ def worker_pids(ex) -> list[int]:
     if ex.engine == "serial":
         return []
     if ex.engine == "process":
-        from hpam_core.pool import worker_pids
+        from hpam_core.infra.pool import worker_pids
 
         return worker_pids(ex)  # the pool's worker processes
     return list(ex.client.run(os.getpid).values())

@@ -32,7 +32,7 @@ import time
 import numpy as np
 
 from hpam_core import preset
-from hpam_core.design import OgdenMaterial
+from hpam_core.model.design import OgdenMaterial
 from hpam_core.muscles import ChouHannafordMuscle, StraightFiberMuscle
 from hpam_core.muscles.mckibben import (
     NATURAL_RUBBER,
@@ -174,7 +174,7 @@ def section_compare() -> None:
 
 
 def section_calibrate() -> None:
-    from hpam_core.calibration import PAPER_HPAM, Measurement, apply, calibrate, predict
+    from hpam_core.calibration.fit import PAPER_HPAM, Measurement, apply, calibrate, predict
 
     base = preset("table1-a60")
     print("== calibration, the paper's data set (15.1 % free contraction at 50 kPa, sigma 0.5 %)")
@@ -239,7 +239,7 @@ def section_calibrate() -> None:
 def section_calibrate_both(base) -> None:
     """The paper's two h-PAM points (15.1 % free, 184 N at eps = 0, 50 kPa) with elastic fibers:
     what they identify (the Jacobian's columns) and the two-parameter fits."""
-    from hpam_core.calibration import PAPER_HPAM_BOTH, calibrate, predict
+    from hpam_core.calibration.fit import PAPER_HPAM_BOTH, calibrate, predict
 
     print("\n== the paper's two h-PAM points, elastic fibers (fiber_compliance): 15.1 % +- 0.5 % "
           "free and\n   184 N +- 9.2 N at eps = 0 (sigmas assumed), 50 kPa, Table 1 a60")
@@ -293,7 +293,7 @@ def section_calibrate_both(base) -> None:
 
 def figure(path) -> None:
     """Contraction vs pressure, force, radial expansion and volume vs contraction at 50 kPa."""
-    from hpam_core.figures import _mpl, _save
+    from hpam_core.drawing.figures import _mpl, _save
 
     Figure = _mpl()
     fig = Figure(figsize=(12, 8))

@@ -123,7 +123,7 @@ def closed_forms() -> None:
     import dataclasses
 
     from hpam_core import preset
-    from hpam_core.executors import SerialExecutor
+    from hpam_core.infra.executors import SerialExecutor
     from hpam_core.table import ForceTable
 
     d = dataclasses.replace(preset("table1-a60"), t_mm=0.0, fiber_bending=False)

@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from hpam_core import preset
-from hpam_core.shapes import shape_table
+from hpam_core.drawing.shapes import shape_table
 from hpam_core.table import get_table
 from hpam_robot.analysis.locomotion import simulate
 from hpam_robot.control.gait import TravellingWave

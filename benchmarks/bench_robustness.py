@@ -13,7 +13,7 @@ second-order conditions are measured at every returned point. A case fails if th
 point lacks second-order sufficiency, or F < 0 below eps_max. Cases whose pressure cannot
 contract the muscle measurably (status NO_CONTRACTION: eps_max reported as 0, F = 0) are
 counted apart; they are answers, not failures. Designs MuscleDesign refuses (a wall thicker than
-r or than 10 r cos(alpha/2), see hpam_core.design.T_OVER_WAIST_MAX) are counted as refused: on
+r or than 10 r cos(alpha/2), see hpam_core.model.design.T_OVER_WAIST_MAX) are counted as refused: on
 this grid, alpha = 179 deg with t >= 1 mm (its waist is 0.087 mm); in the continuous square
 alpha in [0, 180), t / r in [0, 1] the refused region is 3.2 %. Prints the counts (target: 0
 failures), the slowest cases and the run time.
@@ -35,7 +35,7 @@ Beyond the grid, ``--cases sample --seed 1 ... 7`` (84 other N = 100 cases): 0 f
 h/r 0.2, alpha 0, t 1, 1e-6 kPa, failed with the shifted step alone: SHIFTED_STEP_MIN_STAT);
 8 move by more than 1e-9 N, all alpha = 0 with fiber bending on but one (h/r 30, alpha 179,
 t 0, 1e4 kPa: 7.5e-6 of 4.8e5 N): h/r 5, t 10, 0.1 kPa (eps_max 2.91e-5 -> 3.20e-5 near rest,
-where branches of nearly equal f cross, see BRACKET_LOW_FACTOR in hpam_core.branch: F on the
+where branches of nearly equal f cross, see BRACKET_LOW_FACTOR in hpam_core.continuation.branch: F on the
 shifted grid by up to 1.6 N); h/r 0.2, t 1 and t 10, 1e4 kPa (eps_max 5.523e-3 -> 5.526e-3,
 F by 2.7 and 1.9 of 6226 N); h/r 5, t 1, 10 kPa (eps_max 0.294903 -> 0.294914, F by 7.4e-4 of
 37 N); h/r 5, t 1 and t 0, 0.1 kPa (F by 8.1e-3 of 2.5 N and 1.1e-3 of 0.34 N); h/r 0.2, t 10,

@@ -30,7 +30,7 @@ import time
 import numpy as np
 
 from hpam_core import preset, solve
-from hpam_core.accurate import richardson
+from hpam_core.solver.accurate import richardson
 from hpam_core.solver.problem import guess_h_min, initial_shape
 
 P_KPA = 50.0

@@ -39,7 +39,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from hpam_core import MuscleDesign, paper_design, preset, sensitivities, solve
-from hpam_core.sensitivity import (
+from hpam_core.derivatives.sensitivity import (
     DIFFERENCE_OPTIONS,
     PARAMETERS,
     REL_TOL,

@@ -4,7 +4,7 @@
     python benchmarks/bench_solver.py --section speed
 
 Sections
-  accuracy  straight fiber (alpha = 0, t = 0, no bending) against hpam_core.reference: error of
+  accuracy  straight fiber (alpha = 0, t = 0, no bending) against hpam_core.model.reference: error of
             eps_max vs N (N = 11 ... 241) with the time per solve, the observed order, and the
             Richardson accurate mode.
   solver    at N = 30, Table 1 designs: first/second-order conditions, and the change of the
@@ -23,8 +23,9 @@ import time
 
 import numpy as np
 
-from hpam_core import paper_design, preset, reference, solve, sweep
-from hpam_core.accurate import richardson
+from hpam_core import paper_design, preset, solve, sweep
+from hpam_core.model import reference
+from hpam_core.solver.accurate import richardson
 
 
 def timed(fn, repeat):

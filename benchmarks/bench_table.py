@@ -22,8 +22,8 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 from hpam_core import preset, solve
+from hpam_core.infra.text import format_table
 from hpam_core.table import DEFAULT_N_EPS, DEFAULT_N_P, ForceTable
-from hpam_core.text import format_table
 
 
 def _reference(args):

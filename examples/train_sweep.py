@@ -46,7 +46,7 @@ def parse_setting(text: str):
 
 
 def main(argv=None) -> int:
-    from hpam_core.executors import ENGINES
+    from hpam_core.infra.executors import ENGINES
 
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--setting", action="append", required=True, metavar="LABEL=TRAINER ARGS")

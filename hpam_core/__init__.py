@@ -9,20 +9,20 @@ The names below are imported on first use (PEP 562), so ``import hpam_core`` (an
 from __future__ import annotations
 
 import importlib
-import sys
-import types
 
 __version__ = "0.1.0"
 
 _LAZY = {
-    "PRESETS": "design", "MuscleDesign": "design", "OgdenMaterial": "design",
-    "paper_design": "design", "preset": "design",
-    "PARAMETERS": "sensitivity", "sensitivities": "sensitivity",
+    "PRESETS": "model.design", "MuscleDesign": "model.design", "OgdenMaterial": "model.design",
+    "paper_design": "model.design", "preset": "model.design",
+    "PARAMETERS": "derivatives.sensitivity", "sensitivities": "derivatives.sensitivity",
     "METHODS": "solver", "ConvergenceError": "solver", "SolveResult": "solver",
     "Status": "solver", "solve": "solver", "solve_or_raise": "solver",
-    "SweepResult": "sweep", "max_contraction": "sweep", "sweep_pressures": "sweep",
-    "ModelSpec": "model", "Inextensible": "fiber", "LinearElastic": "fiber",
-    "Superelastic": "fiber", "CycleResult": "cycle", "pressure_cycle": "cycle",
+    "SweepResult": "continuation.sweep", "max_contraction": "continuation.sweep",
+    "sweep": "continuation.sweep", "sweep_pressures": "continuation.sweep",
+    "ModelSpec": "model.spec", "Inextensible": "model.fiber", "LinearElastic": "model.fiber",
+    "Superelastic": "model.fiber", "CycleResult": "continuation.cycle",
+    "pressure_cycle": "continuation.cycle",
 }
 
 
@@ -38,24 +38,6 @@ def __getattr__(name: str):
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
-
-class _Package(types.ModuleType):
-    """``hpam_core.sweep`` is the function :func:`hpam_core.sweep.sweep`, as it was when this
-    module imported it eagerly, also after the submodule of the same name is imported (the
-    import system then sets the package's attribute to the module: the setter ignores it)."""
-
-    @property
-    def sweep(self):
-        from .sweep import sweep
-
-        return sweep
-
-    @sweep.setter
-    def sweep(self, value) -> None:
-        pass
-
-
-sys.modules[__name__].__class__ = _Package
 
 __all__ = [
     "METHODS",

@@ -178,23 +178,40 @@ def _imports_between_units(pkg: str) -> dict[str, set[str]]:
     return graph
 
 
+def _layout_groups(pkg: str) -> list[list[str]]:
+    """The groups of the Layout section's ``pkg/`` line: ``a, b -> c`` is [[a, b], [c]]."""
+    block = TEXT.split("## Layout", 1)[1].split("```", 2)[1]
+    line = next(ln for ln in block.splitlines() if ln.startswith(f"{pkg}/"))
+    return [[u.strip() for u in g.split(",")] for g in line.split(None, 1)[1].split("->")]
+
+
 def test_readme_layout_is_the_tree():
-    """The Layout section's hpam_robot line: every sub-package once, each importing only from
-    the groups left of it and something from the group just before (on main 6 of its arrows did
-    not exist and learning/ was missing); the top-level directories it lists exist."""
+    """The Layout section's hpam_core and hpam_robot lines: every sub-package once, each importing
+    only from the groups left of it and something from the group just before (on main 6 of its
+    arrows did not exist and learning/ was missing); the top-level directories it lists exist."""
     block = TEXT.split("## Layout", 1)[1].split("```", 2)[1]
     dirs = [ln.split()[0] for ln in block.strip().splitlines()]
     assert all((ROOT / d).is_dir() for d in dirs), dirs
-    line = next(ln for ln in block.splitlines() if ln.startswith("hpam_robot/"))
-    groups = [[u.strip() for u in g.split(",")] for g in line.split(None, 1)[1].split("->")]
-    graph = _imports_between_units("hpam_robot")
-    public = {u for u in graph if not u.startswith("_")}
-    listed = [u for g in groups for u in g]
-    assert sorted(listed) == sorted(public), (listed, sorted(public))
-    for k, group in enumerate(groups):
-        left = {u for g in groups[:k] for u in g}
-        for unit in group:
-            deps = {d for d in graph[unit] if not d.startswith("_")}
-            assert deps <= left, (unit, sorted(deps - left))
-            if k:
-                assert deps & set(groups[k - 1]), (unit, "imports nothing of", groups[k - 1])
+    for pkg in ("hpam_core", "hpam_robot"):
+        groups = _layout_groups(pkg)
+        graph = _imports_between_units(pkg)
+        public = {u for u in graph if not u.startswith("_")}
+        listed = [u for g in groups for u in g]
+        assert sorted(listed) == sorted(public), (pkg, listed, sorted(public))
+        for k, group in enumerate(groups):
+            left = {u for g in groups[:k] for u in g}
+            for unit in group:
+                deps = {d for d in graph[unit] if not d.startswith("_")}
+                assert deps <= left, (pkg, unit, sorted(deps - left))
+                if k:
+                    assert deps & set(groups[k - 1]), (pkg, unit, "imports nothing of",
+                                                       groups[k - 1])
+
+
+def test_readme_layout_of_hpam_core_is_the_layers_test():
+    # the README's groups are the ranks tests/core/test_layers.py enforces (also on imports
+    # through strings and entry points, which the tree check above does not see)
+    from tests.core.test_layers import RANK
+
+    groups = _layout_groups("hpam_core")
+    assert {u: k for k, g in enumerate(groups) for u in g} == RANK

@@ -6,7 +6,7 @@ negative (the bladder resists being shortened further): the optimiser sees that 
 continuation, F / F_min - 1 < -1, so it knows which way to go; a map (and the verification)
 reports F = 0 there instead, and both say "not met".
 
-Gradients (``grad=True``) are exact: :func:`hpam_core.sensitivity.tangents` differentiates each
+Gradients (``grad=True``) are exact: :func:`hpam_core.derivatives.sensitivity.tangents` differentiates each
 equilibrium by the implicit function theorem on its KKT system (no finite differences) with
 respect to r, h_max, alpha, t and the fiber diameter; the force is held at its contraction eps
 when h_max moves. The radius r_max = max_k |(x_k, y_k)| over the joints has the derivative of its
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import MuscleDesign
+from ..continuation.sweep import max_contraction
+from ..model.design import MuscleDesign
 from ..solver import ConvergenceError, solve
-from ..sweep import max_contraction
 from .problem import DesignProblem
 
 
@@ -79,7 +79,7 @@ def score(m: np.ndarray) -> float:
 
 
 def _tangent_rows(res, design: MuscleDesign, names, hold="eps"):
-    from ..sensitivity import tangents
+    from ..derivatives.sensitivity import tangents
 
     t = tangents(res, design, hold=hold)
     idx = [t.names.index(n) for n in names]

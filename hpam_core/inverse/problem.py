@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-from ..design import MuscleDesign, preset
+from ..model.design import MuscleDesign, preset
 
 BASE_PRESET = "table1-a60"  # the base design when none is given: the Table 1 prototype, 60 deg
 CONTINUOUS = ("r_mm", "h_max_mm", "alpha_deg", "t_mm", "fiber_diameter_mm")

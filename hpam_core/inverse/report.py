@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_target
+from ..infra.atomic import atomic_target
 from .search import DesignSearch
 
 CONFIG_FORMAT = "hpam-robot-config"

@@ -27,11 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.optimize as sopt
 
-from .._blas import single_thread_blas
-from ..design import MuscleDesign, _check_int
-from ..executors import open_executor
+from ..infra.blas import single_thread_blas
+from ..infra.executors import open_executor
 from ..maps import MapSpec, build_map, evaluate_design, sample
 from ..maps.space import MAX_DESIGNS
+from ..model.design import MuscleDesign, _check_int
 from .margins import Margins, margins, margins_from_map_entry, score, within_limit
 from .problem import DesignProblem
 
@@ -275,7 +275,7 @@ def design_search(problem: DesignProblem, *, coarse: int = DEFAULT_COARSE, seed:
     """Run the three steps of the module docstring; returns the ranked, verified candidates.
 
     The coarse map and the refinements (one per fiber count) run on ``executor`` (or one opened
-    from ``engine``, ``workers``, ``scheduler``: see :func:`hpam_core.executors.open_executor`).
+    from ``engine``, ``workers``, ``scheduler``: see :func:`hpam_core.infra.executors.open_executor`).
     ``cache_dir`` is the coarse map's cache (:func:`hpam_core.maps.build_map`)."""
     t0 = time.perf_counter()
     _check_int("coarse", coarse, 1, MAX_DESIGNS)

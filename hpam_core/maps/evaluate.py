@@ -25,11 +25,11 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from ..design import MuscleDesign
-from ..fiber import FiberLaw, Inextensible, LinearElastic, Superelastic
-from ..model import MODEL_OPTIONS, ModelSpec
+from ..continuation.sweep import max_contraction, sweep
+from ..model.design import MuscleDesign
+from ..model.fiber import FiberLaw, Inextensible, LinearElastic, Superelastic
+from ..model.spec import MODEL_OPTIONS, ModelSpec
 from ..solver import DEFAULT_OPTIONS, METHODS, ConvergenceError
-from ..sweep import max_contraction, sweep
 
 DEFAULT_P_KPA = (20.0, 50.0)
 DEFAULT_EPS = (0.02, 0.05, 0.10, 0.15)
@@ -58,7 +58,7 @@ class MapSpec:
 
     ``p_kpa``: pressures (kPa, > 0), sorted; ``eps``: contractions in (0, 1) at which F is
     evaluated, sorted; ``method``/``options``: the solver's (``hpam_core.solve``); ``fiber``
-    and ``pipe_radius_mm``: the model every design is solved in (:class:`hpam_core.model.
+    and ``pipe_radius_mm``: the model every design is solved in (:class:`hpam_core.model.spec.
     ModelSpec`; the former options ``fiber_compliance`` / ``pipe_radius_mm`` are moved here).
     """
 
@@ -96,7 +96,8 @@ class MapSpec:
                               or not math.isfinite(R) or R <= 0):
             raise ValueError(f"pipe_radius_mm must be a finite radius > 0 mm, got {R!r}")
         if not isinstance(self.fiber, (Inextensible, LinearElastic, Superelastic)):
-            raise ValueError(f"fiber must be a fiber law (hpam_core.fiber), got {self.fiber!r}")
+            raise ValueError(f"fiber must be a fiber law (hpam_core.model.fiber), "
+                             f"got {self.fiber!r}")
 
     @property
     def solver_settings(self) -> dict:

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import save_figure
-from ..figures import _mpl
+from ..drawing.figures import _mpl
+from ..infra.atomic import save_figure
 from .analysis import plane, stroke_force
 from .store import DesignMap
 

@@ -25,8 +25,8 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Executor, wait
 from pathlib import Path
 
-from ..design import MuscleDesign
-from ..executors import _check_workers, open_executor
+from ..infra.executors import _check_workers, open_executor
+from ..model.design import MuscleDesign
 from .evaluate import MapSpec, evaluate_batch
 from .store import DesignCache, DesignMap, provenance, rows_to_columns
 
@@ -46,8 +46,8 @@ def auto_batch(n_todo: int, workers: int) -> int:
 
 
 def default_cache_dir() -> Path:
-    """``<hpam cache dir>/maps`` (:func:`hpam_core.cachedir.cache_dir`)."""
-    from ..cachedir import cache_dir
+    """``<hpam cache dir>/maps`` (:func:`hpam_core.infra.cachedir.cache_dir`)."""
+    from ..infra.cachedir import cache_dir
 
     return cache_dir() / "maps"
 
@@ -70,7 +70,7 @@ def build_map(
     design is not cached: ``engine`` ``"auto"`` (this process, then a process pool if the rest
     is long enough: see the module docstring; Dask when ``scheduler`` is given), ``"dask"``,
     ``"process"`` or ``"serial"``, with ``workers`` processes, or a running Dask cluster at
-    ``scheduler`` (see :func:`hpam_core.executors.open_executor`).
+    ``scheduler`` (see :func:`hpam_core.infra.executors.open_executor`).
     ``batch``: designs per task (None: :func:`auto_batch`). ``cache_dir``: where per-design
     results are kept (default :func:`default_cache_dir`;
     ``False`` for no cache). ``progress(done, total)`` is called as designs complete (cached

@@ -1,6 +1,6 @@
 """Design spaces: the designs a map evaluates, as a grid or a space-filling sample.
 
-An axis is a :class:`~hpam_core.design.MuscleDesign` field (``r_mm``, ``alpha_deg``, ``t_mm``,
+An axis is a :class:`~hpam_core.model.design.MuscleDesign` field (``r_mm``, ``alpha_deg``, ``t_mm``,
 ``n_fibers``, ``fiber_diameter_mm``, ``n_joints``, ...) or ``h_over_r``, the relaxed height over
 the end radius (the paper's Figs. 10-12 axis): ``h_max_mm = h_over_r * r_mm``. Fields not on an
 axis come from the ``base`` design. Integer fields (``n_fibers``, ``n_joints``) are rounded to the
@@ -16,7 +16,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..design import MuscleDesign, _check_int
+from ..model.design import MuscleDesign, _check_int
 
 MAX_DESIGNS = 100_000
 """Most designs of one map (grid or sample): ~1 s of solves each, so 100,000 are about a day on

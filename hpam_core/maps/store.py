@@ -48,8 +48,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_target
-from ..design import MuscleDesign
+from ..infra.atomic import atomic_target
+from ..model.design import MuscleDesign
 from .evaluate import ROW_FIELDS, MapSpec
 
 FORMAT_VERSION = 1

@@ -3,7 +3,7 @@
 - the h-PAM: :class:`hpam_core.table.ForceTable` (``get_table(design)``), tabulated from the
   energy model;
 - :class:`StraightFiberMuscle`: alpha = 0, no rubber, from the closed form of
-  :mod:`hpam_core.reference`;
+  :mod:`hpam_core.model.reference`;
 - :class:`ChouHannafordMuscle`: the ideal cylindrical McKibben (closed form, no end effects);
 - :func:`mckibben_muscle`: the McKibben with end effects (:mod:`.mckibben`, the h-PAM's energy
   principle with a helical braid clamped to the lids), tabulated as a :class:`TabulatedMuscle`.

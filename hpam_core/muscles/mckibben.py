@@ -1,7 +1,7 @@
 """The McKibben muscle with end effects: a braid of helical fibers fixed to two lids, from the
 h-PAM's energy principle.
 
-Model (the h-PAM's, :mod:`hpam_core.energy`: inextensible fibers, rubber energy, pV). The relaxed
+Model (the h-PAM's, :mod:`hpam_core.model.energy`: inextensible fibers, rubber energy, pV). The relaxed
 braid lies on the cylinder of radius r (the lids' radius) and length h0, its two strand families
 at +-theta0 from the axis; its strands are clamped to the lids, so each keeps its length
 b = h0 / cos(theta0). The rubber's reference state is the relaxed cylinder.
@@ -35,7 +35,7 @@ braid, and made the long cylinder a saddle that bulged.
 Discretised: the meridian is a graph r(z) on M uniform heights between the lids (r = r0 at both
 ends; mirror-symmetric about mid-height, as the lids are), cones between nodes (exact cone
 volumes and the h-PAM's per-link rubber energy with the meridian stretch,
-:func:`hpam_core.energy._rubber_link`, here with the cylinder as reference), the strand length by
+:func:`hpam_core.model.energy._rubber_link`, here with the cylinder as reference), the strand length by
 the midpoint rule (O(M^-2)). At fixed height h the equilibrium maximises f = p V - E_rubber over
 (r_1..r_{M-2}) subject to the strand length b (scipy SLSQP with exact gradients); the axial force
 is the envelope derivative F = -df*/dh, from the KKT multiplier.
@@ -61,9 +61,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import optimize
 
-from .._blas import single_thread_blas
-from ..design import OgdenMaterial
-from ..energy import _Constants, _rubber_link, _volume_link
+from ..infra.blas import single_thread_blas
+from ..model.design import OgdenMaterial
+from ..model.energy import _Constants, _rubber_link, _volume_link
 from ._checks import positive
 from .tabulated import TabulatedMuscle
 

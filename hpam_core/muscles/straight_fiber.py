@@ -1,7 +1,7 @@
 """The straight-fiber muscle (alpha = 0, no rubber, no fiber bending) from its closed form.
 
 Fibers of length h_max run straight between two lids of radius r (the alpha = 0 h-PAM with
-t = 0). The loaded equilibrium profile (:mod:`hpam_core.reference`) is dz/ds = (r^2 + b)/(R^2 + b)
+t = 0). The loaded equilibrium profile (:mod:`hpam_core.model.reference`) is dz/ds = (r^2 + b)/(R^2 + b)
 with equator radius R and load parameter b (mm^2); the axial force is F = pi b p. Without rubber
 the shape does not depend on p: b, R and V are functions of eps alone and F is linear in p. So
 the type tabulates one curve: for b on a geometric grid it finds R from the meridian length
@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import interpolate, optimize
 
-from .. import reference
+from ..model import reference
 from ._checks import eps_p, positive
 
 N_NODES = 96  # b nodes; the spline error is < 1e-6 relative (test_muscles)

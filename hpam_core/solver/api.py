@@ -8,10 +8,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from .._blas import single_thread_blas
-from ..design import MuscleDesign
-from ..energy import energy_terms, volume
-from ..model import ModelSpec, as_spec
+from ..infra.blas import single_thread_blas
+from ..model.design import MuscleDesign
+from ..model.energy import energy_terms, volume
+from ..model.spec import ModelSpec, as_spec
 from .banded import SymBand, tangent_max_eig_banded
 from .extended import (
     extension_fields,
@@ -45,7 +45,7 @@ from .status import Status
 
 # the largest pressure a user may ask for (kPa; 10 MPa: ten times the highest pneumatic supply,
 # 0.6-1 MPa shop air; the force tables' range too). The solver itself goes higher: its pressure
-# continuation (hpam_core.branch) solves up to 1e5 kPa on the way to a hard design.
+# continuation (hpam_core.continuation.branch) solves up to 1e5 kPa on the way to a hard design.
 P_KPA_MAX = 1e4
 
 
@@ -204,7 +204,7 @@ def _run_newton(prob: ChainProblem, P0: np.ndarray, opts: SolverOptions,
     out = newton(prob, prob.pack(P0), opts)
     nit = out.nit
     # (not when the caller capped maxiter below the default: a warm start's cap says that an
-    # iteration that long is a jump to another branch, hpam_core.branch.WARM_MAXITER)
+    # iteration that long is a jump to another branch, hpam_core.continuation.branch.WARM_MAXITER)
     restarts = NEWTON_RESTARTS if restart and opts.maxiter >= DEFAULT_OPTIONS["maxiter"] else 0
     for _ in range(restarts):
         if out.status != Status.MAX_ITER or not np.all(np.isfinite(out.x)):
@@ -255,10 +255,10 @@ def solve(
     counts the iterations at ``design.n_joints``). A given ``x0`` is used as it is: a sweep's
     warm start, extrapolated from solutions at the same N, is O(step^2) from its answer, closer
     than the resampled coarse solution (O(1 / COARSE_N^2)); when it fails, the sweep's cold
-    retry (:func:`hpam_core.branch.solve_fixed`) gets the nested start.
+    retry (:func:`hpam_core.continuation.branch.solve_fixed`) gets the nested start.
 
-    ``design``: a :class:`~hpam_core.design.MuscleDesign` (the paper's model: inextensible
-    fibers, no pipe) or a :class:`~hpam_core.model.ModelSpec` (fiber law, pipe). A method that
+    ``design``: a :class:`~hpam_core.model.design.MuscleDesign` (the paper's model: inextensible
+    fibers, no pipe) or a :class:`~hpam_core.model.spec.ModelSpec` (fiber law, pipe). A method that
     cannot solve the spec refuses it (ValueError): ``"slsqp"`` solves only the paper's model.
     The former model options ``fiber_compliance`` / ``pipe_radius_mm`` are mapped onto the spec
     (DeprecationWarning).
@@ -299,7 +299,7 @@ def solve(
 
 # Continuation from rest of a cold fixed-height solve that failed or found F < 0: heights at
 # u = sqrt(eps) from sqrt(REST_EPS0), doubling, at most REST_U_STEP a step, each warm-started by
-# extrapolation from the previous (up to 3) solutions (hpam_core.branch walks the same way).
+# extrapolation from the previous (up to 3) solutions (hpam_core.continuation.branch walks the same way).
 REST_EPS0 = 1e-6
 REST_U_STEP = 0.03
 REST_WARM_MAXITER = 30
@@ -379,7 +379,7 @@ def _solve(spec: ModelSpec, p: float, h: float | None, method: str,
         # restarts after MAX_ITER for fixed heights and warm starts, not for a cold free-height
         # solve: there a long run is a search, and what it reaches after restarts may be a
         # maximum off the branch from rest (h/r 8, alpha 175, t 0.5, 0.1 kPa: eps 0.0218 instead
-        # of 0.0122), which hpam_core.branch then finds by walking from rest
+        # of 0.0122), which hpam_core.continuation.branch then finds by walking from rest
         pt, status, nit = _run_newton(prob, P0, opts, restart=x0 is not None or h is not None)
     else:
         pt, status, nit = _METHODS[method](prob, P0, opts)

@@ -1,7 +1,7 @@
 """The chain's KKT system in banded form: O(N) storage and work per Newton iteration.
 
 A link constraint touches two neighbouring joints, the Hessian of f couples a joint to its
-neighbours' neighbours (:data:`hpam_core.energy.HESS_KD`). So, in the order of the free
+neighbours' neighbours (:data:`hpam_core.model.energy.HESS_KD`). So, in the order of the free
 variables,
 
 - W (the Lagrangian Hessian) and W + rho J^T J are banded (half bandwidth ``kd``): their

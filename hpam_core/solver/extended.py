@@ -48,9 +48,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 import scipy.linalg as sla
 
-from ..design import MuscleDesign
-from ..energy import objective
-from ..fiber import FIBER_STRENGTH_MPA, LinearElastic, Superelastic  # noqa: F401 (re-export)
+from ..model.design import MuscleDesign
+from ..model.energy import objective
+from ..model.fiber import FIBER_STRENGTH_MPA, LinearElastic, Superelastic  # noqa: F401 (re-export)
 from .banded import SparseRows, SymBand, band_cholesky, tangent_max_eig_banded
 from .kkt import KKTPoint, certify, hessian_scale, tangent_max_eig
 from .options import CERTIFICATE_RHOS, ROUNDOFF_ACCEPT, STALL_RATIO
@@ -58,7 +58,7 @@ from .pattern import kkt_pattern
 from .problem import ChainProblem
 from .status import Status
 
-# The fibers' strength (sourced in hpam_core.fiber, with the superelastic plateaus).
+# The fibers' strength (sourced in hpam_core.model.fiber, with the superelastic plateaus).
 
 # Wall contact: a joint farther out than R (1 + WALL_TOL) is held on the wall; a held joint is
 # released when its multiplier is below -WALL_RELEASE_TOL max |grad g| (at a maximum of f the
@@ -99,7 +99,7 @@ def fiber_tensions(design: MuscleDesign, P: np.ndarray, lam_links: np.ndarray) -
 @dataclass(frozen=True)
 class Extensions:
     """What the extended problem adds: link compliance D (mm/N, 0: inextensible) and the pipe
-    radius (mm, None: no pipe); ``law`` a nonlinear fiber law (hpam_core.fiber.Superelastic)
+    radius (mm, None: no pipe); ``law`` a nonlinear fiber law (hpam_core.model.fiber.Superelastic)
     whose compliance depends on the stress, with N_f A (``area_mm2``, mm^2) and the modulus E
     (MPa): its link rows are c_k - L e(sigma_k) = 0, sigma_k = lam_k / (N_f A), the compliance
     D_k = L e'(sigma_k) / (N_f A) (= D for the linear law, e = sigma / E)."""
@@ -117,7 +117,7 @@ class Extensions:
 
 
 def extensions_of(spec) -> Extensions:
-    """The extensions of a :class:`hpam_core.model.ModelSpec`."""
+    """The extensions of a :class:`hpam_core.model.spec.ModelSpec`."""
     d = spec.design
     R = spec.pipe_radius_mm
     if isinstance(spec.fiber, LinearElastic):

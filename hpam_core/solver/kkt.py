@@ -17,7 +17,7 @@ import numpy as np
 from scipy.linalg.lapack import dpotrf as _potrf
 from scipy.linalg.lapack import dpotrs as _potrs
 
-from ..energy import objective
+from ..model.energy import objective
 from .options import CERTIFICATE_RHOS
 from .problem import ChainProblem
 

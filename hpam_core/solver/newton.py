@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ..energy import objective
+from ..model.energy import objective
 from .banded import BandedLinalg, dense
 from .kkt import DenseLinalg, FirstOrder, KKTPoint, stationarity_floor
 from .options import (

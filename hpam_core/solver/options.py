@@ -27,7 +27,7 @@ DEFAULT_OPTIONS = {
 # in the metadata of force tables)
 EXTRA_OPTIONS = ("light_check", "linalg", "jac", "ftol")
 # each method's own options (scipy-style): an option of another method is refused by name; the
-# model (fiber law, pipe) is not an option at all (hpam_core.model.ModelSpec)
+# model (fiber law, pipe) is not an option at all (hpam_core.model.spec.ModelSpec)
 METHOD_OPTIONS = {
     "newton": (*DEFAULT_OPTIONS, "light_check", "linalg"),
     "slsqp": (*DEFAULT_OPTIONS, "jac", "ftol"),

@@ -17,7 +17,7 @@ import functools
 import numpy as np
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 
-from ..energy import HESS_KD
+from ..model.energy import HESS_KD
 
 
 class KKTPattern:

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
-from ..design import MuscleDesign
-from ..energy import objective
+from ..model.design import MuscleDesign
+from ..model.energy import objective
 from .options import AZIMUTH_TOL, VERTICAL_LINK
 from .pattern import KKTPattern, kkt_pattern
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..design import MuscleDesign
+from ..model.design import MuscleDesign
 from .status import Status
 
 
@@ -62,7 +62,7 @@ class SolveResult:
     # it converged to tol): a success with stationarity above ROUNDOFF_ACCEPT * tol stopped
     # there (hpam_core.solver.kkt.stationarity_floor)
     stationarity_floor: float = 0.0
-    # the model (hpam_core.model.ModelSpec: design, fiber law, pipe); solver.extended: with an
+    # the model (hpam_core.model.spec.ModelSpec: design, fiber law, pipe); solver.extended: with an
     # extensible fiber law, f includes -stretch_energy (N mm); fiber_stress_mpa is the largest
     # fiber stress T / A (MPa; for every law, from the link multipliers), fiber_overstressed
     # says it exceeds the law's strength_mpa; fiber_compliance is True for the linear law;

@@ -13,8 +13,8 @@ import warnings
 import numpy as np
 import scipy.optimize as sopt
 
-from ..design import MuscleDesign
-from ..energy import objective
+from ..model.design import MuscleDesign
+from ..model.energy import objective
 from .options import (
     SLSQP_BOUND_MARGIN,
     SLSQP_FTOL_EXACT,

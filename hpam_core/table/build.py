@@ -11,12 +11,12 @@ from concurrent.futures import Executor, as_completed
 import numpy as np
 
 from .. import __version__
-from ..design import MuscleDesign
-from ..energy import volume
-from ..model import as_spec
-from ..pool import default_workers, process_pool, terminate
+from ..continuation.sweep import sweep_pressures
+from ..infra.pool import default_workers, process_pool, terminate
+from ..model.design import MuscleDesign
+from ..model.energy import volume
+from ..model.spec import as_spec
 from ..solver import DEFAULT_OPTIONS, ConvergenceError
-from ..sweep import sweep_pressures
 from .interpolation import (
     DEFAULT_N_EPS,
     DEFAULT_N_P,
@@ -48,12 +48,12 @@ def solve_grid(
     ``n_p`` pressures (kPa, uniform in log(1 + p / p_scale_kpa) up to ``p_kpa_max``) times
     ``n_eps`` contractions (fractions (i / n_eps)^2 of eps_max(p)). Pressures are split into
     ``chunks`` groups (default: 2 per worker), each one call of
-    :func:`hpam_core.sweep.sweep_pressures` submitted to ``executor`` (any
+    :func:`hpam_core.continuation.sweep.sweep_pressures` submitted to ``executor`` (any
     ``concurrent.futures.Executor``; default a local process pool over the CPUs whose workers
-    ignore Ctrl-C and die with this process, :mod:`hpam_core.pool`).
+    ignore Ctrl-C and die with this process, :mod:`hpam_core.infra.pool`).
     ``progress(done, total)`` is called as pressures complete. ``keep_joints`` stores the fiber
     shapes (drawing needs them). Raises ConvergenceError naming the pressure that failed.
-    ``design``: a design or a :class:`hpam_core.model.ModelSpec` (fiber law, pipe); ``options``
+    ``design``: a design or a :class:`hpam_core.model.spec.ModelSpec` (fiber law, pipe); ``options``
     here are the former model options (``fiber_compliance``, ``pipe_radius_mm``), mapped onto
     the spec.
     """
@@ -69,7 +69,7 @@ def solve_grid(
     fr = contraction_fractions(n_eps)
     solved = p_nodes[1:]
     own = executor is None
-    if own:  # workers that ignore Ctrl-C and die with this process (hpam_core.pool)
+    if own:  # workers that ignore Ctrl-C and die with this process (hpam_core.infra.pool)
         workers = default_workers(n_p)
         executor = process_pool(workers)
     else:

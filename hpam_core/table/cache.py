@@ -1,7 +1,7 @@
 """Where force tables live: the tables shipped with the package (package data in
 ``hpam_core/table/shipped``, found through ``importlib.resources`` wherever the package is
 installed: a venv, ``pip install --user``, ``--prefix``, ``--target``, editable), the on-disk
-cache (:func:`hpam_core.cachedir.cache_dir`; file names from the design hash, the resolution
+cache (:func:`hpam_core.infra.cachedir.cache_dir`; file names from the design hash, the resolution
 and the model options: a confined or elastic table is its own entry), and :func:`get_table`,
 which finds or builds one."""
 
@@ -15,9 +15,9 @@ from concurrent.futures import Executor
 from importlib.resources import files
 from pathlib import Path
 
-from ..cachedir import cache_dir
-from ..design import MuscleDesign
-from ..model import ModelSpec, as_spec
+from ..infra.cachedir import cache_dir
+from ..model.design import MuscleDesign
+from ..model.spec import ModelSpec, as_spec
 from ..solver.options import options_dict
 from .container import ForceTable
 from .interpolation import (
@@ -63,7 +63,7 @@ def table_resolution(resolution: dict) -> dict:
 
 
 def table_spec(design, options: dict | None = None) -> ModelSpec:
-    """The spec of a table: ``design`` (a design or a :class:`~hpam_core.model.ModelSpec`) with
+    """The spec of a table: ``design`` (a design or a :class:`~hpam_core.model.spec.ModelSpec`) with
     the former table ``options`` (keys of :data:`TABLE_OPTIONS`) mapped onto it. ValueError
     names an unknown key or a bad value."""
     spec, rest = as_spec(design, options, warn=False)
@@ -133,7 +133,7 @@ def get_table(
     elastic fibers; default neither): a shipped table if one matches (free, inextensible only),
     else the on-disk cache (:func:`cache_dir`), else built, saved to the cache and returned. A
     cached file that no longer loads (old format, corrupt) or whose options or resolution differ
-    is rebuilt. ``design`` may be a :class:`~hpam_core.model.ModelSpec` (a fiber law, a pipe);
+    is rebuilt. ``design`` may be a :class:`~hpam_core.model.spec.ModelSpec` (a fiber law, a pipe);
     ``options`` are the former form of the same choices."""
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ValueError(f"executor must be a concurrent.futures.Executor or None, got "

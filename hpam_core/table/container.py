@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..design import MuscleDesign
+from ..model.design import MuscleDesign
 from .build import solve_grid
 from .interpolation import (
     _POW,
@@ -278,10 +278,10 @@ class ForceTable:
 
     @property
     def model(self):
-        """The :class:`hpam_core.model.ModelSpec` the table was built for (metadata ``model``;
+        """The :class:`hpam_core.model.spec.ModelSpec` the table was built for (metadata ``model``;
         the solver options of tables written before specs existed)."""
-        from ..fiber import LinearElastic, fiber_law_from_dict
-        from ..model import ModelSpec
+        from ..model.fiber import LinearElastic, fiber_law_from_dict
+        from ..model.spec import ModelSpec
 
         m = self.meta.get("model")
         if m is not None:

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_write
-from ..design import MuscleDesign
+from ..infra.atomic import atomic_write
+from ..model.design import MuscleDesign
 
 FORMAT_VERSION = 1
 

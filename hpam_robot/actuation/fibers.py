@@ -12,7 +12,7 @@ else an estimate from the lid's force balance; and the fibers' strength.
   one, so the true stress is somewhat higher. For the Table 1 muscle at 50 kPa and eps 0.01
   it gives 3.23 GPa where the solver gives 3.3 GPa (docs: model notes).
 - The strength: the table's fiber law's (``ForceTable.model.fiber.strength_mpa``), else
-  ``hpam_core.fiber.FIBER_STRENGTH_MPA`` (superelastic NiTi, SMC-017: 1068 MPa).
+  ``hpam_core.model.fiber.FIBER_STRENGTH_MPA`` (superelastic NiTi, SMC-017: 1068 MPa).
 
 Units: MPa, N, kPa.
 """
@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hpam_core import MuscleDesign
-from hpam_core.fiber import FIBER_STRENGTH_MPA
+from hpam_core.model.fiber import FIBER_STRENGTH_MPA
 
 
 def lid_balance_stress_mpa(design: MuscleDesign, force_n, p_kpa) -> NDArray:

@@ -32,7 +32,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core.atomic import save_figure
+from hpam_core.infra.atomic import save_figure
 
 from ..robots.arm import Arm, ArmConfig, TipDeflection
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core.atomic import save_figure
+from hpam_core.infra.atomic import save_figure
 
 from .. import units
 from ..actuation.bank import MuscleCurves

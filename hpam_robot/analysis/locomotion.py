@@ -63,7 +63,7 @@ class Trajectory:
         """Write the arrays (and ``meta`` as JSON) to an .npz file, atomically."""
         import json
 
-        from hpam_core.atomic import atomic_write
+        from hpam_core.infra.atomic import atomic_write
 
         path = Path(path)
         arrays = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "meta"}

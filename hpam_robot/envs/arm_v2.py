@@ -51,7 +51,7 @@ drawn at the supply pressure, :func:`hpam_robot.analysis.air.supply_exergy_j`), 
 largest fiber stress at the end of the step (MPa: the table's own where it records fiber
 stresses, the solver's; else the lid's force-balance estimate,
 :meth:`hpam_robot.robots.arm.Arm.fiber_stress_mpa`), ``fiber_over_strength`` (a fiber above its
-strength: the table's fiber law's, ``hpam_core.fiber.FIBER_STRENGTH_MPA`` = 1068 MPa for NiTi,
+strength: the table's fiber law's, ``hpam_core.model.fiber.FIBER_STRENGTH_MPA`` = 1068 MPa for NiTi,
 SMC-017; the first such step of an episode also warns, once); ``neighbour_gap_min_m`` (the
 smallest gap between neighbouring bulges, m) and ``at_contact`` (how many muscles are held by
 the neighbour contact).

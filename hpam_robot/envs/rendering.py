@@ -54,7 +54,7 @@ platform), not one env's."""
 
 
 def has_display() -> bool:
-    from hpam_core.commands.replay import has_display as core_has_display
+    from hpam_core.cli.commands.replay import has_display as core_has_display
 
     return core_has_display()
 

@@ -175,7 +175,7 @@ def main(argv=None) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
-    from hpam_core.atomic import check_dir_target
+    from hpam_core.infra.atomic import check_dir_target
     from hpam_robot.envs import make
     from hpam_robot.learning import runs
     from hpam_robot.learning.baselines import HAND_MADE, gait_policy

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core.atomic import atomic_write
+from hpam_core.infra.atomic import atomic_write
 
 __all__ = ["FORMAT", "JSON_SUFFIX", "PICKLE_SUFFIX", "ObsNormalization", "convert_legacy",
            "load_normalization", "normalization_path", "save_normalization"]

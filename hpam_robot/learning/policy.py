@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core.atomic import atomic_write
+from hpam_core.infra.atomic import atomic_write
 
 from .normalization import ObsNormalization, load_normalization
 

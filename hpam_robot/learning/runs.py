@@ -16,7 +16,7 @@ Layout (one directory per run, written by ``examples/train_worm.py`` and ``train
     <run>/eval_episodes.csv  one row per evaluation episode (seed, return or final error, ...)
     <run>/eval.rrd           an evaluation episode of the policy (``hpam replay <run>/eval.rrd``)
 
-Every file is written atomically (:mod:`hpam_core.atomic`).
+Every file is written atomically (:mod:`hpam_core.infra.atomic`).
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hpam_core.atomic import atomic_write, check_dir_target, save_figure
+from hpam_core.infra.atomic import atomic_write, check_dir_target, save_figure
 
 __all__ = ["CURVE_COLUMNS", "make_run_dir", "plot_curve", "smoothed", "write_csv", "write_json",
            "write_markdown_table"]

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hpam_core.atomic import atomic_target
+from hpam_core.infra.atomic import atomic_target
 
 from . import RL_INSTALL_HINT
 from .sb3_vec import to_sb3

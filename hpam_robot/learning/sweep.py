@@ -1,5 +1,5 @@
 """Many trainings at once (seeds, settings, robots) as independent tasks on the executors the
-design maps use (:func:`hpam_core.executors.open_executor`: serial, a local process pool, Dask
+design maps use (:func:`hpam_core.infra.executors.open_executor`: serial, a local process pool, Dask
 on this machine or on a cluster given by its scheduler address), then one table.
 
 A :class:`TrainTask` is one training and its evaluation: the trainer (a script such as
@@ -154,7 +154,7 @@ def run_sweep(tasks: Sequence[TrainTask], sweep_dir, *, engine: str = "process",
     ``baseline_argv`` after ``--no-policy``; None: none), then :func:`collect`. Writes
     ``<sweep>/sweep.json`` (every task's result) and ``<sweep>/table.md``; returns
     ``{"results", "baselines", "table"}``."""
-    from hpam_core.executors import open_executor
+    from hpam_core.infra.executors import open_executor
 
     from . import runs
 
@@ -224,7 +224,7 @@ def collect(sweep_dir, results: Sequence[dict], baselines: Sequence[dict] = ()) 
     """The sweep's tables (Markdown, also written to ``<sweep>/table.md``): the evaluation pooled
     over each setting's training seeds (the policy named by its algorithm), the baselines beside
     it, and each run's training cost."""
-    from hpam_core.atomic import atomic_write
+    from hpam_core.infra.atomic import atomic_write
 
     from .evaluation import format_table, robot_kind, summarize
 

@@ -8,7 +8,7 @@ What a recording holds (entity paths; every name comes from the MuJoCo model):
 - ``world/muscles/<tendon>``: each muscle, in the named frame ``tendon/<tendon>`` (origin at its
   tendon's first site, z along the tendon), and under it ``/surface``, the rubber surface
   (Mesh3D), and ``/fibers``, the braid (both directions, LineStrips3D), interpolated from a
-  :class:`hpam_core.shapes.ShapeTable` at the muscle's contraction and pressure, stretched to the
+  :class:`hpam_core.drawing.shapes.ShapeTable` at the muscle's contraction and pressure, stretched to the
   tendon's length;
 - ``world/frames``: the pose of every moving frame (bodies and muscles) per frame, one
   ``Transform3D`` row per frame with its ``child_frame`` (the way ROS tf is stored): one entity
@@ -55,10 +55,10 @@ import mujoco
 import numpy as np
 
 from hpam_core import MuscleDesign
-from hpam_core.atomic import check_file_target
-from hpam_core.geometry import fiber_strips, sector_topology, sector_turns, surface_sector
-from hpam_core.recording import TIMELINE
-from hpam_core.shapes import shape_table
+from hpam_core.drawing.geometry import fiber_strips, sector_topology, sector_turns, surface_sector
+from hpam_core.drawing.recording import TIMELINE
+from hpam_core.drawing.shapes import shape_table
+from hpam_core.infra.atomic import check_file_target
 
 from .. import units
 from ..actuation.fibers import fiber_stress_mpa

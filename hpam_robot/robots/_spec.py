@@ -6,7 +6,7 @@ from pathlib import Path
 
 import mujoco
 
-from hpam_core.atomic import atomic_write
+from hpam_core.infra.atomic import atomic_write
 
 from ..actuation.plugin import xml_full_precision
 

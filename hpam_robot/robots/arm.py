@@ -31,7 +31,7 @@ Model (built with :class:`mujoco.MjSpec`, SI units; lengths converted once by :m
     1 N lateral tip force moved the vented tip by 0.001 mm);
   * the bending stiffness ``bending_stiffness_nm_per_rad`` of each hinge: the three vented
     muscles' own bending stiffness, derived from their fibers and rubber by
-    :func:`hpam_core.vented.vented_stiffness` (3 x 5.1 N mm/rad for Table 1: the rubber tube as a
+    :func:`hpam_core.model.vented.vented_stiffness` (3 x 5.1 N mm/rad for Table 1: the rubber tube as a
     thin-walled beam plus the fibers bent one by one) unless set. Damping
     ``bending_damping_nms_per_rad``.
 
@@ -76,7 +76,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from hpam_core.vented import vented_stiffness
+from hpam_core.model.vented import vented_stiffness
 
 from .. import units
 from .._validate import check_range as _check
@@ -234,7 +234,7 @@ class ArmConfig(RobotConfig):
         40.0, unit="N s/m", range=(0.0, 1e4),
         source="assumed: about 0.7 of critical for one plate on the axial spring")
     bending_stiffness_nm_per_rad: float | None = None
-    """None: derived (the vented muscles' own, hpam_core.vented); else assumed"""
+    """None: derived (the vented muscles' own, hpam_core.model.vented); else assumed"""
     bending_damping_nms_per_rad: float = quantity(0.2, unit="N m s/rad", range=(0.0, 100.0),
                                                   source="assumed")
     timestep_s: float = quantity(ARM_TIMESTEP_S, unit="s", range=(0.0, 0.01), lo_open=True,
@@ -291,7 +291,7 @@ class ArmConfig(RobotConfig):
     @property
     def hinge_stiffness_nm_per_rad(self) -> float:
         """Bending stiffness of each hinge (N m/rad): ``bending_stiffness_nm_per_rad``, or when
-        None the three vented muscles' own (:func:`hpam_core.vented.vented_stiffness`, rubber
+        None the three vented muscles' own (:func:`hpam_core.model.vented.vented_stiffness`, rubber
         and fibers; 0 for a force lookup without a MuscleDesign)."""
         if self.bending_stiffness_nm_per_rad is not None:
             return float(self.bending_stiffness_nm_per_rad)
@@ -892,7 +892,7 @@ class Arm(MuscleRobot):
     @property
     def fiber_strength_mpa(self) -> float:
         """The fibers' strength (MPa): the table's fiber law's, else
-        ``hpam_core.fiber.FIBER_STRENGTH_MPA`` (NiTi, SMC-017: 1068 MPa)."""
+        ``hpam_core.model.fiber.FIBER_STRENGTH_MPA`` (NiTi, SMC-017: 1068 MPa)."""
         return fiber_strength_mpa(self.bank.curves.table)
 
     def air_mass_kg(self, gas: GasConfig | None = None) -> NDArray:

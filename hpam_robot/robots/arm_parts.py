@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hpam_core import MuscleDesign
-from hpam_core.vented import relaxed_radius_mm
+from hpam_core.model.vented import relaxed_radius_mm
 
 from ..actuation.pneumatics import GasConfig
 from ..actuation.valves import PneumaticLine

@@ -70,7 +70,7 @@ def add_view_parser(sub) -> None:
 def run_view(args: argparse.Namespace) -> int:
     import mujoco
 
-    from hpam_core.commands.replay import has_display
+    from hpam_core.cli.commands.replay import has_display
 
     path, m = load_model(args.model)
     n_mus = sum(m.actuator_plugin[i] >= 0 and m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_TENDON

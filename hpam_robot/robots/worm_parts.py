@@ -9,7 +9,7 @@ config is derived from.
   length h_max (no preload), :data:`WORM_SPRING` (:class:`~.arm_parts.HelicalSpring`: rate
   G d^4 / (8 D^3 n_a), Shigley). The muscles only pull and the vented membrane's own restoring
   force is tiny (the rubber tube's axial stiffness, ~19 N/m for Table 1,
-  ``hpam_core.vented``), so without a spring a contracted segment does not re-extend. The
+  ``hpam_core.model.vented``), so without a spring a contracted segment does not re-extend. The
   spring's dimensions are a design choice (stated here, their effect measured in
   ``benchmarks/bench_faithful.py``); its material and formula are sourced. OD 22 mm inside the
   50 mm chamber; solid at 16 mm (68 % contraction, beyond the stroke).

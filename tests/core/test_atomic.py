@@ -2,7 +2,7 @@ from pathlib import Path
 
 import pytest
 
-from hpam_core.atomic import atomic_write
+from hpam_core.infra.atomic import atomic_write
 
 
 def test_interrupted_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
@@ -20,7 +20,7 @@ def test_interrupted_write_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
 
 
 def test_targets_are_checked_without_writing_anything(tmp_path):
-    from hpam_core.atomic import check_dir_target, check_file_target
+    from hpam_core.infra.atomic import check_dir_target, check_file_target
 
     assert check_file_target(tmp_path / "new" / "deeper" / "a.npz", ".npz").name == "a.npz"
     assert check_dir_target(tmp_path / "figs") == tmp_path / "figs"
@@ -44,7 +44,7 @@ def test_stale_temporaries_of_dead_writers_are_removed_by_the_next_write(tmp_pat
     import subprocess
     import sys
 
-    from hpam_core.atomic import clean_stale_temporaries
+    from hpam_core.infra.atomic import clean_stale_temporaries
 
     # a pid that surely is gone: a child that has exited and been reaped
     dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
@@ -80,7 +80,7 @@ class _Figure:
 
 
 def test_save_figure_is_atomic_and_keeps_the_suffix(tmp_path):
-    from hpam_core.atomic import save_figure
+    from hpam_core.infra.atomic import save_figure
 
     target = tmp_path / "figs" / "fig10.png"
     fig = _Figure()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hpam_core import paper_design, preset, solve
-from hpam_core.energy import HESS_KD, objective
+from hpam_core.model.energy import HESS_KD, objective
 from hpam_core.solver.banded import BandedLinalg
 from hpam_core.solver.kkt import DenseLinalg
 from hpam_core.solver.problem import ChainProblem

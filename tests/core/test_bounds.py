@@ -7,10 +7,10 @@ import pytest
 
 from hpam_core import preset, sweep
 from hpam_core.cli import main
-from hpam_core.design import MAX_N_JOINTS, MuscleDesign
+from hpam_core.continuation.sweep import MAX_SWEEP_POINTS
 from hpam_core.maps import grid, sample
 from hpam_core.maps.space import MAX_DESIGNS
-from hpam_core.sweep import MAX_SWEEP_POINTS
+from hpam_core.model.design import MAX_N_JOINTS, MuscleDesign
 
 
 @pytest.mark.parametrize("n", [MAX_N_JOINTS + 1, 10**6, 2**63, 1e8])

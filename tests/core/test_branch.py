@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 
 from hpam_core import MuscleDesign, Status, preset, solve, sweep
-from hpam_core.branch import (
+from hpam_core.continuation.branch import (
     EPS_RESOLVED,
     max_contraction,
     relaxed_objective,
     rest_branch_max,
     solve_by_pressure,
 )
-from hpam_core.design import paper_design
-from hpam_core.energy import volume
+from hpam_core.model.design import paper_design
+from hpam_core.model.energy import volume
 
 
 def test_pressure_too_low_to_contract_is_reported_not_failed():
@@ -105,7 +105,7 @@ def test_pressure_continuation_decides_a_probe_newton_cannot_solve_cold():
 
 
 def test_warm_options_cap_only_long_newton_chains():
-    from hpam_core.branch import WARM_MAXITER, warm_options
+    from hpam_core.continuation.branch import WARM_MAXITER, warm_options
 
     long, short = preset("table1-a60").with_(n_joints=100), preset("table1-a60")
     assert warm_options(long, None, "newton") == {"maxiter": WARM_MAXITER}
@@ -122,7 +122,7 @@ def test_warm_start_off_its_basin_falls_back_to_the_cold_branch():
     # shape: uncapped, 188 shifted steps reach a maximum of f below the branch's (another
     # branch: F 17.8 N instead of 16.9 N, which N = 241 gives); capped at WARM_MAXITER, the
     # solve falls back to the nested cold start, which is on the branch
-    from hpam_core.branch import WARM_MAXITER, solve_fixed
+    from hpam_core.continuation.branch import WARM_MAXITER, solve_fixed
 
     d = preset("table1-a120").with_(n_joints=500)
     eps_max = solve(d, 5.0).eps  # 0.18001

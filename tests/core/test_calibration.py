@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from hpam_core import preset
-from hpam_core.calibration import (
+from hpam_core.calibration.fit import (
     PAPER_HPAM,
     Measurement,
     apply,
@@ -74,7 +74,7 @@ def test_paper_data_set_fits_one_parameter_exactly():
 
 
 def test_calibrated_table_records_the_fit(tmp_path):
-    from hpam_core.calibration import calibrated_table
+    from hpam_core.calibration.fit import calibrated_table
     from hpam_core.table import ForceTable
 
     base = preset("table1-a60").with_(n_joints=12)

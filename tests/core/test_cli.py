@@ -59,7 +59,7 @@ def test_top_level_help_lists_commands_without_internal_notes(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     out = capsys.readouterr().out
-    assert "hpam_core.commands" not in out and "``" not in out
+    assert "hpam_core.cli.commands" not in out and "``" not in out
     for cmd in ("solve", "table", "plot", "replay"):
         assert cmd in out
 
@@ -127,7 +127,7 @@ def test_design_help_gives_the_default_limits():
     assert "default: " + ",".join(str(n) for n in lim.n_fibers) in text
     from dataclasses import fields
 
-    from hpam_core.design import PRESETS, preset
+    from hpam_core.model.design import PRESETS, preset
 
     base = next(f for f in fields(DesignProblem) if f.name == "base").default_factory()
     assert f"default: {next(k for k in PRESETS if preset(k) == base)}" in text
@@ -144,8 +144,8 @@ def _one_line_error(capsys, prefix: str) -> str:
 @pytest.fixture
 def no_long_work(monkeypatch):
     """Make the solve, the table build and the figures fail the test if they start."""
-    import hpam_core.commands.solve as solve_cmd
-    from hpam_core import figures
+    import hpam_core.cli.commands.solve as solve_cmd
+    from hpam_core.drawing import figures
     from hpam_core.table import ForceTable
 
     def started(*a, **k):
@@ -241,7 +241,7 @@ def test_slsqp_output_names_its_iterations(capsys):
 
 
 def test_a_solve_that_does_not_converge_is_one_line_not_a_traceback(capsys, monkeypatch):
-    import hpam_core.commands.solve as solve_cmd
+    import hpam_core.cli.commands.solve as solve_cmd
     from hpam_core import ConvergenceError
 
     def failing(*a, **k):  # what `hpam solve --preset table1-a60 --method slsqp` hits (~20 s)

@@ -11,7 +11,7 @@ pytest.importorskip("cryptography")
 from distributed import Client
 from distributed.security import Security
 
-from hpam_core.executors import open_executor
+from hpam_core.infra.executors import open_executor
 
 
 def _square(x):

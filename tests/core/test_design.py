@@ -4,7 +4,7 @@ import re
 import numpy as np
 import pytest
 
-from hpam_core.design import MuscleDesign, OgdenMaterial, paper_design, preset
+from hpam_core.model.design import MuscleDesign, OgdenMaterial, paper_design, preset
 
 
 def test_table1_presets():

@@ -6,7 +6,7 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from hpam_core import preset
-from hpam_core.executors import SerialExecutor
+from hpam_core.infra.executors import SerialExecutor
 from hpam_core.inverse import DesignProblem, StrokeTarget, design_search
 
 PROBLEM = DesignProblem((StrokeTarget(50.0, 0.2),), base=preset("table1-a60").with_(n_joints=12))

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from hpam_core.design import MuscleDesign, preset
-from hpam_core.energy import energy_terms, objective, volume
+from hpam_core.model.design import MuscleDesign, preset
+from hpam_core.model.energy import energy_terms, objective, volume
 
 
 def _perturbed(d, seed=0, scale=0.3):

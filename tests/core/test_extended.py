@@ -10,7 +10,7 @@ import pytest
 from scipy.integrate import quad
 
 from hpam_core import preset, solve
-from hpam_core.design import MuscleDesign
+from hpam_core.model.design import MuscleDesign
 from hpam_core.solver.extended import (
     FIBER_STRENGTH_MPA,
     fiber_area_mm2,
@@ -191,7 +191,7 @@ def test_sensitivities_refuse_the_confined_model():
     ("linear", 30.0, None), ("superelastic", 30.0, 0.1), ("inextensible", 30.0, 0.1)])
 def test_banded_extended_solve_equals_the_dense_reference(law, pipe, eps):
     from hpam_core import ModelSpec
-    from hpam_core.fiber import fiber_law_from_dict
+    from hpam_core.model.fiber import fiber_law_from_dict
 
     spec = ModelSpec(preset("table1-a60").with_(n_joints=30), fiber_law_from_dict({"law": law}),
                      pipe_radius_mm=pipe)

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hpam_core import LinearElastic, ModelSpec, MuscleDesign, Status, Superelastic, sweep
-from hpam_core.branch import max_contraction, relaxed_objective
+from hpam_core.continuation.branch import max_contraction, relaxed_objective
 
 
 def _design(x, a, t, n, bend):

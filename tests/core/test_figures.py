@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hpam_core import figures
-from hpam_core.figures import (
+from hpam_core.drawing import figures
+from hpam_core.drawing.figures import (
     contraction_map,
     force_curves,
     make_figures,

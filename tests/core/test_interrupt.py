@@ -144,7 +144,7 @@ def test_dask_workers_log_nothing_below_critical():
     pytest.importorskip("distributed")
     import logging
 
-    from hpam_core.executors import open_executor
+    from hpam_core.infra.executors import open_executor
 
     with open_executor("dask", workers=1) as ex:
         levels = ex.client.run(lambda: logging.getLogger("distributed").getEffectiveLevel())
@@ -157,7 +157,7 @@ def test_terminate_stops_the_pool_by_the_pids_its_workers_report():
     ``terminate_workers`` where it exists)."""
     import inspect
 
-    from hpam_core import pool
+    from hpam_core.infra import pool
 
     assert "_processes" not in inspect.getsource(pool)
     ex = pool.process_pool(2)

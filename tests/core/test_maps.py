@@ -14,7 +14,7 @@ import pytest
 
 from hpam_core import max_contraction, preset, solve
 from hpam_core.cli import main
-from hpam_core.executors import SerialExecutor, open_executor
+from hpam_core.infra.executors import SerialExecutor, open_executor
 from hpam_core.maps import DesignCache, DesignMap, MapSpec, build_map, evaluate_design, grid, sample
 from hpam_core.maps.analysis import pareto_front, plane, stroke_force
 
@@ -150,7 +150,7 @@ def test_killed_map_redoes_only_the_designs_in_flight(tmp_path):
     ds = grid(BASE, {"h_over_r": [1.0, 1.5, 2.0, 2.5, 3.0], "alpha_deg": np.linspace(0, 150, 12)})
     spec = MapSpec(p_kpa=(20.0, 50.0), eps=(0.05, 0.1))
     cache = DesignCache(tmp_path / "cache", spec)
-    cmd = [sys.executable, "-m", "hpam_core.cli", "map", "build", "--out",
+    cmd = [sys.executable, "-m", "hpam_core", "map", "build", "--out",
            str(tmp_path / "m.parquet"), "--n-joints", "10", "--h-over-r", "1:3:5",
            "--alpha-deg", "0:150:12", "--p-kpa", "20,50", "--eps", "0.05,0.1", "--engine",
            "process", "--workers", "1", "--cache", str(tmp_path / "cache"), "--no-progress"]
@@ -252,7 +252,7 @@ def test_auto_engine_is_serial_or_the_pool_on_one_machine(monkeypatch):
     """``auto`` started a Dask LocalCluster whenever Dask was installed: 2 designs took 5.7 s
     against well under 1 s serially. Now Dask only for a scheduler address; a small map stays in
     this process; a long one goes to the pool after its first designs, with the same rows."""
-    from hpam_core.executors import resolve_engine
+    from hpam_core.infra.executors import resolve_engine
     from hpam_core.maps import run
 
     assert resolve_engine("auto", workers=2) == "process"

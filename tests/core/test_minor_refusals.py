@@ -9,7 +9,7 @@ import pytest
 
 import hpam_core.inverse
 from hpam_core import preset
-from hpam_core.calibration import PAPER_HPAM, Measurement, calibrate
+from hpam_core.calibration.fit import PAPER_HPAM, Measurement, calibrate
 from hpam_core.cli import main
 from hpam_core.table import get_table
 

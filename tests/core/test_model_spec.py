@@ -20,9 +20,9 @@ from hpam_core import (
     solve,
     sweep,
 )
-from hpam_core.fiber import fiber_law_from_dict
 from hpam_core.maps import MapSpec
-from hpam_core.model import as_spec
+from hpam_core.model.fiber import fiber_law_from_dict
+from hpam_core.model.spec import as_spec
 from hpam_core.table import table_filename
 
 A60 = preset("table1-a60")

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from hpam_core import preset, reference
+from hpam_core import preset
+from hpam_core.model import reference
 from hpam_core.muscles import ChouHannafordMuscle, MuscleModel, StraightFiberMuscle
 from hpam_core.table import ForceTable, get_table
 

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from hpam_core import preset
-from hpam_core.cachedir import cache_dir
+from hpam_core.infra.cachedir import cache_dir
 from hpam_core.table import shipped_tables_dir, table_filename
 
 ROOT = Path(__file__).resolve().parents[2]

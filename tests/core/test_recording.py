@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from hpam_core import preset, sweep
-from hpam_core.geometry import (
+from hpam_core.drawing.geometry import (
     fiber_strips,
     sector_topology,
     sector_turns,
@@ -10,7 +10,7 @@ from hpam_core.geometry import (
     surface_normals,
     surface_sector,
 )
-from hpam_core.recording import atomic_recording, record_sweep
+from hpam_core.drawing.recording import atomic_recording, record_sweep
 
 
 def test_surface_and_fibers_lie_on_the_revolved_meridian():
@@ -135,7 +135,7 @@ def test_interrupted_recording_leaves_nothing(tmp_path):
 
 
 def test_shapes_from_a_force_table_match_its_stored_joints():
-    from hpam_core.shapes import ShapeTable
+    from hpam_core.drawing.shapes import ShapeTable
     from hpam_core.table import ForceTable
 
     d = preset("table1-a60").with_(n_joints=10)

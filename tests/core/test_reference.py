@@ -1,6 +1,6 @@
 import pytest
 
-from hpam_core import reference as ref
+from hpam_core.model import reference as ref
 
 
 def test_values_from_the_notes():

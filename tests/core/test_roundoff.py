@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hpam_core import MuscleDesign, solve
-from hpam_core.energy import constants
+from hpam_core.model.energy import constants
 from hpam_core.solver.kkt import kkt_point, stationarity_floor
 from hpam_core.solver.options import DEFAULT_OPTIONS, ROUNDOFF_ACCEPT
 from hpam_core.solver.problem import ChainProblem
@@ -24,7 +24,7 @@ def _design(alpha_deg=60.0):
 
 def _grad_f_longdouble(P, d, p_mpa):
     """grad f (N, 3) of f = p V - E_fiber (t = 0: no rubber) in long double, from eq. 9 and 14
-    written out again (independent of hpam_core.energy's assembly)."""
+    written out again (independent of hpam_core.model.energy's assembly)."""
     k = constants(d)
     P = P.astype(LD)
     r = np.sqrt(P[:, 0] ** 2 + P[:, 1] ** 2)

@@ -7,9 +7,7 @@ import numpy as np
 import pytest
 
 from hpam_core import PARAMETERS, MuscleDesign, paper_design, preset, sensitivities, solve
-from hpam_core.design import OgdenMaterial
-from hpam_core.energy import DESIGN_TANGENT_FIELDS, constants_tangent, gradient_tangent, objective
-from hpam_core.sensitivity import (
+from hpam_core.derivatives.sensitivity import (
     DIFFERENCE_OPTIONS,
     REL_TOL,
     ZERO_TOL,
@@ -17,6 +15,13 @@ from hpam_core.sensitivity import (
     difference_sensitivities,
     parameter_scale,
     tangents,
+)
+from hpam_core.model.design import OgdenMaterial
+from hpam_core.model.energy import (
+    DESIGN_TANGENT_FIELDS,
+    constants_tangent,
+    gradient_tangent,
+    objective,
 )
 
 
@@ -279,7 +284,7 @@ def test_no_contraction_has_zero_sensitivities():
                                                                            n_joints=7)],
                          ids=["a60", "a120-paper", "a150", "t0", "a0"])
 def test_batched_gradient_tangents_match_one_at_a_time(d):
-    from hpam_core.energy import gradient_tangents
+    from hpam_core.model.energy import gradient_tangents
 
     P = _shape(d)
     dks = [None] + [constants_tangent(d, n) for n in DESIGN_TANGENT_FIELDS]

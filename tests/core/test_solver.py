@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from hpam_core import reference as ref
-from hpam_core.design import paper_design, preset
+from hpam_core.model import reference as ref
+from hpam_core.model.design import paper_design, preset
 from hpam_core.solver import ConvergenceError, solve, solve_or_raise
 
 

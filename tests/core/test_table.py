@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from hpam_core import paper_design, preset, solve
-from hpam_core.model import ModelSpec
+from hpam_core.model.spec import ModelSpec
 from hpam_core.table import (
     FORMAT_VERSION,
     ForceTable,
@@ -325,7 +325,7 @@ def test_get_table_caches_confined_and_elastic_tables_by_their_options(tmp_path,
     R = 1.05 * d.r_mm
     free = get_table(d, **res)
     confined = get_table(d, options={"pipe_radius_mm": R}, **res)
-    # the former options reach the build as a spec (hpam_core.model.ModelSpec)
+    # the former options reach the build as a spec (hpam_core.model.spec.ModelSpec)
     assert [kw["model"] for kw in built] == [ModelSpec(d), ModelSpec(d, pipe_radius_mm=R)]
     assert all(kw.get("options") is None for kw in built)
     assert confined.pipe_radius_mm == R and free.pipe_radius_mm is None

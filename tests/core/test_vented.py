@@ -1,4 +1,4 @@
-"""The vented muscle's elastic constants (hpam_core.vented) against exact geometry and closed
+"""The vented muscle's elastic constants (hpam_core.model.vented) against exact geometry and closed
 forms."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hpam_core import preset
-from hpam_core.vented import relaxed_radius_mm, vented_stiffness
+from hpam_core.model.vented import relaxed_radius_mm, vented_stiffness
 
 
 def _fiber_ends(d):

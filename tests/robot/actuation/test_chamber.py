@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hpam_core import preset
-from hpam_core.executors import SerialExecutor
+from hpam_core.infra.executors import SerialExecutor
 from hpam_core.table import ForceTable
 from hpam_robot.actuation.bank import MuscleCurves
 from hpam_robot.actuation.chamber import ChamberModel

@@ -13,7 +13,7 @@ from gymnasium.utils.env_checker import check_env
 
 import hpam_robot  # noqa: F401  (registers the envs)
 from hpam_core import preset
-from hpam_core.fiber import FIBER_STRENGTH_MPA
+from hpam_core.model.fiber import FIBER_STRENGTH_MPA
 from hpam_core.table import get_table
 from hpam_robot.analysis.air import normal_litres
 from hpam_robot.envs.arm_v2 import ArmEnv

@@ -371,7 +371,7 @@ def test_writes_do_not_wait_and_are_confirmed_within_the_bound(tmp_path, worm_cu
 
 def test_logging_off_builds_no_shapes(monkeypatch, worm_curves, design):
     # a run without a recorder must never compute a shape
-    from hpam_core import shapes
+    from hpam_core.drawing import shapes
 
     def boom(*a, **k):
         raise AssertionError("shapes computed without a recorder")

@@ -83,7 +83,7 @@ def test_every_series_of_an_env_recording_is_in_a_view(env_id, tmp_path):
 
 def test_every_series_of_a_solve_recording_is_in_a_view(tmp_path):
     from hpam_core import preset, sweep
-    from hpam_core.recording import record_sweep
+    from hpam_core.drawing.recording import record_sweep
 
     s = sweep(preset("table1-a90").with_(n_joints=10), 50.0, 3, keep_joints=True)
     series = _assert_all_shown(record_sweep(s, tmp_path / "s.rrd"))

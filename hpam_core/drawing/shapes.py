@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .design import MuscleDesign
-from .sweep import sweep_pressures
+from ..continuation.sweep import sweep_pressures
+from ..model.design import MuscleDesign
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,4 +1,4 @@
-"""Fiber laws: how the shell's fibers answer tension (part of the model, :class:`hpam_core.model.
+"""Fiber laws: how the shell's fibers answer tension (part of the model, :class:`hpam_core.model.spec.
 ModelSpec`; the solver's methods and tolerances are apart from it).
 
 Three laws, each a frozen, hashable record:
@@ -30,7 +30,7 @@ Superelastic as an energy (what the energy method can state)
     plateau sigma_U: a link unloads elastically at fixed xi_max until sigma_U, then reverts
     along the lower plateau; loading again, it follows g_L once past xi_max. For a given history
     this is again increasing in sigma, hence again an energy: an up/down pressure sweep solves
-    each pressure with the history of the previous ones (:func:`hpam_core.cycle.pressure_cycle`).
+    each pressure with the history of the previous ones (:func:`hpam_core.continuation.cycle.pressure_cycle`).
     A flat plateau (rise 0) would make e(sigma) a jump (the wire localises into bands); the
     small rise keeps one strain per stress and is an assumption, measured for its effect in
     benchmarks/bench_fiber_laws.py.

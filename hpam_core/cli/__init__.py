@@ -1,6 +1,6 @@
 """The ``hpam`` command line (also ``python -m hpam_core``).
 
-Each sub-command is one module of ``hpam_core.commands`` that defines ``add_parser(subparsers)``
+Each sub-command is one module of ``hpam_core.cli.commands`` that defines ``add_parser(subparsers)``
 and sets a ``func`` default on its parser. A user error (bad input, a path that cannot be
 written, a solve that does not converge, Ctrl-C) ends in one line on stderr and a non-zero exit
 status: 2 for bad input, 1 for a failed solve or a file-system error, 130 for Ctrl-C, 141 when
@@ -21,16 +21,17 @@ import importlib
 import os
 import sys
 
-from . import __version__
+from .. import __version__
 
 # name -> (module, the line ``hpam --help`` shows); each module's add_parser uses the same line
 COMMANDS = {
-    "solve": ("hpam_core.commands.solve", "solve one muscle: eps_max, r_max, expansion, force"),
-    "table": ("hpam_core.commands.table", "build or inspect force lookup tables (.npz)"),
-    "plot": ("hpam_core.commands.plot", "recompute the paper's figures as PNGs (needs matplotlib)"),
-    "replay": ("hpam_core.commands.replay", "open an .rrd recording in the Rerun viewer"),
-    "map": ("hpam_core.commands.map", "design-space maps: many designs, one Parquet table"),
-    "design": ("hpam_core.commands.design",
+    "solve": ("hpam_core.cli.commands.solve", "solve one muscle: eps_max, r_max, expansion, force"),
+    "table": ("hpam_core.cli.commands.table", "build or inspect force lookup tables (.npz)"),
+    "plot": ("hpam_core.cli.commands.plot",
+             "recompute the paper's figures as PNGs (needs matplotlib)"),
+    "replay": ("hpam_core.cli.commands.replay", "open an .rrd recording in the Rerun viewer"),
+    "map": ("hpam_core.cli.commands.map", "design-space maps: many designs, one Parquet table"),
+    "design": ("hpam_core.cli.commands.design",
                "inverse design: targets and limits -> ranked designs"),
 }
 ALL = "*"  # build_parser(ALL): every command in full (tests, documentation checks)
@@ -184,6 +185,3 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_FAILED
         raise
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -53,11 +53,11 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize
 
-from .design import MuscleDesign, OgdenMaterial
-from .fiber import FiberLaw, Inextensible, LinearElastic
-from .model import ModelSpec
-from .sensitivity import sensitivities
-from .solver import solve
+from ..derivatives.sensitivity import sensitivities
+from ..model.design import MuscleDesign, OgdenMaterial
+from ..model.fiber import FiberLaw, Inextensible, LinearElastic
+from ..model.spec import ModelSpec
+from ..solver import solve
 
 FITTABLE = ("ogden_scale", "t_mm", "alpha_deg", "h_max_mm", "r_mm", "fiber_modulus_mpa",
             "fiber_slack_mm")
@@ -140,7 +140,7 @@ def predict(design: MuscleDesign, m: Measurement, names=(), *, fiber_slack_mm: f
 
     ``design`` is the nominal one (``m.eps`` is of its h_max); the model's fibers come taut at
     h_max + ``fiber_slack_mm`` (mm, >= 0; module docstring). ``fiber_compliance``: elastic
-    fibers (:class:`hpam_core.fiber.LinearElastic`), needed for a force at eps = 0; ``fiber``:
+    fibers (:class:`hpam_core.model.fiber.LinearElastic`), needed for a force at eps = 0; ``fiber``:
     any fiber law (the value only, no derivatives, for a superelastic one)."""
     s = float(fiber_slack_mm)
     if not (math.isfinite(s) and s >= 0.0):
@@ -301,7 +301,7 @@ def calibrate(base: MuscleDesign, data, names, x0: dict | None = None, *,
 def calibrated_table(cal: Calibration, **build_kw):
     """The calibrated design's :class:`hpam_core.table.ForceTable` (``ForceTable.build`` with
     ``build_kw``), its metadata recording the data and the fit under ``"calibration"``."""
-    from .table import ForceTable
+    from ..table import ForceTable
 
     model = cal.design
     if cal.metadata.get("fiber_compliance"):  # the table of the model that was fitted

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..design import PRESETS, MuscleDesign, preset
+from ...model.design import PRESETS, MuscleDesign, preset
 
 
 def add_design_arguments(p: argparse.ArgumentParser) -> None:

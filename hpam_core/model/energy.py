@@ -451,7 +451,7 @@ def volume(P: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------------------------------
 # Design tangents: how the energy constants and the gradient of f move with a design field
-# (used by the implicit-function sensitivities of hpam_core.sensitivity). All exact.
+# (used by the implicit-function sensitivities of hpam_core.derivatives.sensitivity). All exact.
 # ---------------------------------------------------------------------------------------------
 
 #: Continuous design quantities the constants of the energy depend on (per unit of each:

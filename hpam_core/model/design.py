@@ -122,7 +122,7 @@ class MuscleDesign:
       fiber_diameter_mm fiber wire diameter, >= 0
       fiber_modulus_mpa fiber Young's modulus, >= 0 (default 60 GPa: the paper's Table 1 for its
                         NiTi wire; NiTi datasheets give 28-41 GPa martensite, ~83 GPa
-                        austenite, see hpam_core.fiber)
+                        austenite, see hpam_core.model.fiber)
       fiber_bending     include the fiber bending energy of eq. (14)
       stretch           meridional stretch of the rubber: "meridian" (arc-length ratio, default)
                         or "paper" (eq. 12, ratio of z differences)

@@ -22,13 +22,13 @@ import math
 
 import numpy as np
 
-from .design import MuscleDesign
-from .energy import energy_terms
-from .model import ModelSpec, as_spec, design_of
-from .solver import ConvergenceError, SolveResult, Status, solve
-from .solver.api import check_p_kpa
-from .solver.options import BANDED_INDEFINITE_MIN_N, DEFAULT_OPTIONS
-from .solver.problem import extrapolate
+from ..model.design import MuscleDesign
+from ..model.energy import energy_terms
+from ..model.spec import ModelSpec, as_spec, design_of
+from ..solver import ConvergenceError, SolveResult, Status, solve
+from ..solver.api import check_p_kpa
+from ..solver.options import BANDED_INDEFINITE_MIN_N, DEFAULT_OPTIONS
+from ..solver.problem import extrapolate
 
 # Smallest contraction the continuation probes: below it the fiber's bulge is ~1e-3 of a link and
 # the link residual tolerance (1e-9 L) no longer resolves the shape's extra length (~eps L).
@@ -67,7 +67,7 @@ BRACKET_LOW_FACTOR = 0.5
 
 def relaxed_objective(design: MuscleDesign, p_kpa: float) -> float:
     """f at the relaxed shape (N mm): p V_relaxed (no rubber stretch, no fiber bending).
-    ``design``: a design or a :class:`~hpam_core.model.ModelSpec` (its design)."""
+    ``design``: a design or a :class:`~hpam_core.model.spec.ModelSpec` (its design)."""
     design = design_of(design)
     return energy_terms(design.relaxed_joints(), design, p_kpa / 1000.0).f
 
@@ -95,7 +95,7 @@ def solve_fixed(design: MuscleDesign, p_kpa: float, h_mm: float, x0: np.ndarray 
     """A fixed-height solve that tries harder before it fails: from ``x0`` (with at most
     WARM_MAXITER iterations on long chains, :func:`warm_options`), then cold, then by pressure
     continuation (:func:`solve_by_pressure`). Returns the last attempt (check ``success``).
-    ``design``: a design or a :class:`~hpam_core.model.ModelSpec`, as for every function here."""
+    ``design``: a design or a :class:`~hpam_core.model.spec.ModelSpec`, as for every function here."""
     design, options = as_spec(design, options)
     if x0 is not None:
         res = solve(design, p_kpa, h_mm, method=method, x0=x0,

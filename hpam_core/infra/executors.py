@@ -2,7 +2,7 @@
 and the design maps, with three engines behind it.
 
 - ``"serial"``: in this process, one task after another (:class:`SerialExecutor`).
-- ``"process"``: a local ``ProcessPoolExecutor`` (:func:`hpam_core.pool.worker_pool`: its
+- ``"process"``: a local ``ProcessPoolExecutor`` (:func:`hpam_core.infra.pool.worker_pool`: its
   workers ignore Ctrl-C and die with their parent).
 - ``"dask"``: ``dask.distributed`` (the optional extra, ``pip install '.[dask]'``): a
   ``LocalCluster`` of single-threaded worker processes on this machine (started with Ctrl-C

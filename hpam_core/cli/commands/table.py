@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..atomic import check_file_target
-from ..cli import add_command
-from ..pool import default_workers, worker_pool
-from ..table import (
+from ...infra.atomic import check_file_target
+from ...infra.pool import default_workers, worker_pool
+from ...table import (
     DEFAULT_N_EPS,
     DEFAULT_N_P,
     DEFAULT_P_KPA_MAX,
@@ -16,7 +15,8 @@ from ..table import (
     ForceTable,
     table_filename,
 )
-from ..table.interpolation import check_resolution
+from ...table.interpolation import check_resolution
+from .. import add_command
 from . import add_design_arguments, design_from_args, progress_bar
 
 

@@ -1,12 +1,12 @@
 """The muscle model as one record, apart from the numerical method: :class:`ModelSpec`.
 
 A spec is the design (geometry, rubber, fibers, N, bending and the rubber's stretch measure),
-the fiber law (:mod:`hpam_core.fiber`) and the confinement (a pipe's radius, or none). What
+the fiber law (:mod:`hpam_core.model.fiber`) and the confinement (a pipe's radius, or none). What
 solves it (``method=``) and how precisely (``options``: tolerances, iteration limits, linear
 algebra) is not part of it. Frozen and hashable: :meth:`ModelSpec.key` is the cache key of
 everything computed from the model (force tables, maps).
 
-Every entry that took a :class:`~hpam_core.design.MuscleDesign` (``solve``, ``max_contraction``,
+Every entry that took a :class:`~hpam_core.model.design.MuscleDesign` (``solve``, ``max_contraction``,
 ``sweep``, ``get_table``, ``ForceTable.build``) takes a spec too; a bare design is the spec with
 inextensible fibers and no pipe. The former model switches among the solver's options
 (``fiber_compliance``, ``pipe_radius_mm``) are mapped onto the spec by :func:`as_spec` (with a
@@ -44,7 +44,7 @@ class ModelSpec:
         if not isinstance(self.design, MuscleDesign):
             raise ValueError(f"design must be a MuscleDesign, got {type(self.design).__name__}")
         if not isinstance(self.fiber, (Inextensible, LinearElastic, Superelastic)):
-            raise ValueError(f"fiber must be a fiber law (hpam_core.fiber: Inextensible, "
+            raise ValueError(f"fiber must be a fiber law (hpam_core.model.fiber: Inextensible, "
                              f"LinearElastic, Superelastic), got {self.fiber!r}")
         if self.fiber.extensible:
             for name in ("n_fibers", "fiber_diameter_mm", "fiber_modulus_mpa"):
@@ -133,8 +133,6 @@ def as_spec(model, options: dict | None = None, *, warn: bool = True,
     (``fiber_compliance: True`` -> :class:`LinearElastic`, ``pipe_radius_mm: R`` -> the pipe),
     with a DeprecationWarning if ``warn``. ValueError for a bad value (naming ``options <key>``)
     or a conflict with the spec given."""
-    from .solver.options import options_dict
-
     if isinstance(model, ModelSpec):
         spec = model
     elif isinstance(model, MuscleDesign):
@@ -142,7 +140,10 @@ def as_spec(model, options: dict | None = None, *, warn: bool = True,
     else:
         raise ValueError(f"design must be a MuscleDesign or a ModelSpec, "
                          f"got {type(model).__name__}")
-    o = options_dict(options)
+    # the solver's options_dict check, here so the model does not import the solver
+    if options is not None and not isinstance(options, dict):
+        raise ValueError(f"options must be a dict (or None), got {type(options).__name__}")
+    o = options or {}
     legacy = [k for k in MODEL_OPTIONS if k in o]
     if not legacy:
         return spec, options

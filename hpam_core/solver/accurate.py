@@ -10,9 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .design import MuscleDesign
-from .solver import ConvergenceError, solve
-from .solver.problem import resample_chain
+from ..model.design import MuscleDesign
+from . import ConvergenceError, solve
+from .problem import resample_chain
 
 
 @dataclass(frozen=True)

@@ -12,11 +12,11 @@ import argparse
 import json
 from pathlib import Path
 
-from ..atomic import check_dir_target
-from ..cli import RawDescriptionHelpFormatter, add_command
-from ..design import PRESETS, preset
-from ..executors import ENGINES, SerialExecutor
-from ..inverse.problem import BASE_PRESET, Limits
+from ...infra.atomic import check_dir_target
+from ...infra.executors import ENGINES, SerialExecutor
+from ...inverse.problem import BASE_PRESET, Limits
+from ...model.design import PRESETS, preset
+from .. import RawDescriptionHelpFormatter, add_command
 from . import progress_bar
 
 
@@ -63,7 +63,7 @@ def add_parser(sub) -> None:
                    help="worker processes (default: CPUs)")
     p.add_argument("--scheduler", default=None,
                    help="a running Dask scheduler's address, e.g. tls://host:8786 (secure it "
-                   "with TLS: see hpam_core.executors)")
+                   "with TLS: see hpam_core.infra.executors)")
     p.add_argument("--no-table", action="store_true", help="do not build the winner's table")
     p.add_argument("--table-n-p", type=int, default=None,
                    help="pressures of the winner's table (default: the table default)")
@@ -93,7 +93,7 @@ def _range(text: str, flag: str) -> tuple[float, float]:
 
 
 def problem_from_args(args: argparse.Namespace):
-    from ..inverse import DesignProblem
+    from ...inverse import DesignProblem
 
     d: dict = {}
     if args.spec:
@@ -149,9 +149,9 @@ def problem_from_args(args: argparse.Namespace):
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..inverse import design_search
-    from ..inverse.report import report_text, write_report
-    from ..table.cache import table_resolution
+    from ...inverse import design_search
+    from ...inverse.report import report_text, write_report
+    from ...table.cache import table_resolution
 
     problem = problem_from_args(args)
     out = check_dir_target(args.out, what="--out")

@@ -6,12 +6,12 @@ import argparse
 
 import numpy as np
 
-from ..atomic import check_file_target
-from ..cli import add_command
-from ..solver import METHODS, ConvergenceError
-from ..solver.api import P_KPA_MAX, check_p_kpa
-from ..sweep import sweep
-from ..text import format_table
+from ...continuation.sweep import sweep
+from ...infra.atomic import check_file_target
+from ...infra.text import format_table
+from ...solver import METHODS, ConvergenceError
+from ...solver.api import P_KPA_MAX, check_p_kpa
+from .. import add_command
 from . import add_design_arguments, design_from_args
 
 FRACTIONS = (0.01, 0.05, 0.1, 0.25, 0.5, 0.75, 0.9, 1.0)
@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"({s.total_iterations} {METHOD_NAMES.get(args.method, args.method)} iterations, "
           f"{1e3 * s.seconds:.1f} ms)")
     if args.rrd:
-        from ..recording import record_sweep
+        from ...drawing.recording import record_sweep
 
         rs = _sweep(d, args, n=args.frames, keep_joints=True)
         print(f"recording written: {record_sweep(rs, args.rrd)} ({args.frames + 1} frames)")

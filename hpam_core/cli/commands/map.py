@@ -9,10 +9,10 @@ from __future__ import annotations
 import argparse
 import time
 
-from ..atomic import check_dir_target, check_file_target
-from ..cli import RawDescriptionHelpFormatter, add_command
-from ..design import PRESETS, preset
-from ..executors import ENGINES
+from ...infra.atomic import check_dir_target, check_file_target
+from ...infra.executors import ENGINES
+from ...model.design import PRESETS, preset
+from .. import RawDescriptionHelpFormatter, add_command
 from . import progress_bar
 
 AXES = ("h_over_r", "alpha_deg", "t_mm", "r_mm", "n_fibers", "fiber_diameter_mm", "n_joints",
@@ -20,7 +20,7 @@ AXES = ("h_over_r", "alpha_deg", "t_mm", "r_mm", "n_fibers", "fiber_diameter_mm"
 
 
 def _floats(text: str) -> list[float]:
-    from ..maps import parse_axis
+    from ...maps import parse_axis
 
     return parse_axis(text)
 
@@ -53,7 +53,7 @@ def add_parser(sub) -> None:
     b.add_argument("--workers", type=int, default=None, help="worker processes (default: CPUs)")
     b.add_argument("--scheduler", default=None,
                    help="address of a running Dask scheduler, e.g. tls://host:8786 (secure "
-                   "it with TLS: see hpam_core.executors; tcp:// lets anyone who reaches it "
+                   "it with TLS: see hpam_core.infra.executors; tcp:// lets anyone who reaches it "
                    "run code in its workers)")
     b.add_argument("--batch", type=int, default=None,
                    help="designs per task (default: automatic, 1-8 keeping 16 tasks per worker)")
@@ -82,7 +82,7 @@ def add_parser(sub) -> None:
 
 
 def designs_from_args(args: argparse.Namespace) -> list:
-    from ..maps import grid, sample
+    from ...maps import grid, sample
 
     base = preset(args.preset)
     if args.no_bending:
@@ -107,7 +107,7 @@ def designs_from_args(args: argparse.Namespace) -> list:
 
 
 def run_build(args: argparse.Namespace) -> int:
-    from ..maps import MapSpec, build_map
+    from ...maps import MapSpec, build_map
 
     out = check_file_target(args.out, suffix=".parquet", what="--out", make_parents=False)
     designs = designs_from_args(args)
@@ -133,7 +133,7 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def _load(file):
-    from ..maps import DesignMap
+    from ...maps import DesignMap
 
     try:
         return DesignMap.load(file)
@@ -148,7 +148,7 @@ def run_info(args: argparse.Namespace) -> int:
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    from ..maps.plots import plot_pareto, plot_plane
+    from ...maps.plots import plot_pareto, plot_plane
 
     m = _load(args.file)
     eps = args.eps if args.eps is not None else m.meta["spec"]["eps"][0]

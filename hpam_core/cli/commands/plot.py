@@ -1,6 +1,6 @@
 """``hpam plot fig10|fig11|fig12|fig15|fig16|all|... --out DIR``: figures as PNGs.
 
-The paper's figures come from :mod:`hpam_core.figures`. Higher layers add their own through the
+The paper's figures come from :mod:`hpam_core.drawing.figures`. Higher layers add their own through the
 ``hpam.plots`` entry-point group (``name = "module:function"``, ``function(out_dir) -> path``),
 e.g. ``workspace`` (the arm's tip workspace, from hpam_robot), so this layer never imports them.
 """
@@ -11,15 +11,15 @@ import argparse
 import importlib.util
 import time
 
-from ..atomic import check_dir_target
-from ..cli import add_command
-from ..figures import FIGURES, MATPLOTLIB_HINT
-from ..pool import worker_pool
+from ...drawing.figures import FIGURES, MATPLOTLIB_HINT
+from ...infra.atomic import check_dir_target
+from ...infra.pool import worker_pool
+from .. import add_command
 
 
 def plugin_plots() -> dict:
     """Figures registered by other packages: name -> entry point."""
-    from ..cli import installed_entry_points
+    from .. import installed_entry_points
 
     return {n: ep for n, ep in installed_entry_points("hpam.plots").items() if n not in FIGURES}
 
@@ -37,7 +37,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..figures import make_figures
+    from ...drawing.figures import make_figures
 
     # every check before the first figure: matplotlib, the output directory, the numbers
     if importlib.util.find_spec("matplotlib") is None:

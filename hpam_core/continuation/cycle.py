@@ -1,7 +1,7 @@
 """A pressure cycle: the free (unloaded) contraction as the pressure goes up and back down.
 
 Each pressure's maximum contraction (:func:`hpam_core.max_contraction`) is warm-started from the
-previous one's. A superelastic fiber (:class:`hpam_core.fiber.Superelastic`) carries its history
+previous one's. A superelastic fiber (:class:`hpam_core.model.fiber.Superelastic`) carries its history
 from point to point: after each solve, every link's martensite fraction so far is the largest it
 reached (its ``transformed``), so on the way down the links unload elastically, then revert on
 the lower plateau, and the contraction at a pressure differs up and down (hysteresis). The other
@@ -14,10 +14,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..model.fiber import Superelastic
+from ..model.spec import ModelSpec, as_spec
+from ..solver import ConvergenceError, SolveResult
 from .branch import max_contraction
-from .fiber import Superelastic
-from .model import ModelSpec, as_spec
-from .solver import ConvergenceError, SolveResult
 
 
 @dataclass(frozen=True)
@@ -40,7 +40,7 @@ def pressure_cycle(design, p_kpa, *, down: bool = True, method: str = "newton",
                    options: dict | None = None) -> CycleResult:
     """Free contraction at the pressures ``p_kpa`` (increasing, kPa), then (``down``) back down
     through the same pressures but the top one. ``design``: a design or a
-    :class:`~hpam_core.model.ModelSpec`; a superelastic fiber starts from its own history
+    :class:`~hpam_core.model.spec.ModelSpec`; a superelastic fiber starts from its own history
     (``transformed``; () is a virgin wire). Raises ConvergenceError naming the pressure that
     failed."""
     spec, options = as_spec(design, options)

@@ -13,7 +13,7 @@ no pyplot state, so this works headless and inside other programs).
   50 kPa; the paper's measured 50 kPa values (184 N initial force, 15.1 % contraction, for
   alpha = 60 deg) are drawn as markers.
 
-The r = 10 mm designs are :func:`hpam_core.design.paper_design` (t = 0, N = 30) with fiber
+The r = 10 mm designs are :func:`hpam_core.model.design.paper_design` (t = 0, N = 30) with fiber
 bending off (``FIG_DESIGN_KW``): the paper gives no pressure for Figs. 10-11, i.e. their shapes do
 not depend on p, which holds for t = 0 only without bending; with the default fibers on, bending
 dominates at 1 kPa for r = 10 mm muscles (e.g. eps_max 0.9 % instead of ~13 % at h/r = 1,
@@ -32,11 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import save_figure
-from .design import MuscleDesign, paper_design, preset
-from .solver import ConvergenceError, solve
-from .sweep import sweep
-from .text import format_table
+from ..continuation.sweep import sweep
+from ..infra.atomic import save_figure
+from ..infra.text import format_table
+from ..model.design import MuscleDesign, paper_design, preset
+from ..solver import ConvergenceError, solve
 
 H_OVER_R = (1.0, 2.0, 3.0, 4.0, 5.0)
 ALPHAS_DEG = tuple(float(a) for a in range(0, 166, 15))

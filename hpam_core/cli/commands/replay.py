@@ -8,7 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from ..cli import add_command
+from .. import add_command
 
 
 def add_parser(sub) -> None:

@@ -14,14 +14,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._blas import single_thread_blas
+from ..infra.blas import single_thread_blas
+from ..model.design import MuscleDesign, _check_int
+from ..model.spec import ModelSpec, as_spec
+from ..solver import ConvergenceError, SolveResult, Status
+from ..solver.api import check_p_kpa
+from ..solver.options import options_dict
 from .branch import extrapolate as _extrapolate
 from .branch import max_contraction, rest_branch_max, solve_fixed
-from .design import MuscleDesign, _check_int
-from .model import ModelSpec, as_spec
-from .solver import ConvergenceError, SolveResult, Status
-from .solver.api import check_p_kpa
-from .solver.options import options_dict
 
 MAX_SWEEP_POINTS = 10_000
 """Most contraction points of one sweep (the default is 64; each point is a solve)."""
@@ -56,7 +56,7 @@ class SweepResult:
     # per point: the pipe wall's normal force on the muscle (N; a spec's pipe_radius_mm), or None
     wall_force_n: np.ndarray | None = field(default=None, repr=False)
     # per point: the largest fiber stress T / A (MPa; every fiber law) and whether it exceeds
-    # the law's strength; the model swept (hpam_core.model.ModelSpec)
+    # the law's strength; the model swept (hpam_core.model.spec.ModelSpec)
     fiber_stress_mpa: np.ndarray | None = field(default=None, repr=False)
     fiber_overstressed: np.ndarray | None = field(default=None, repr=False)
     model: ModelSpec | None = field(default=None, repr=False)
@@ -92,7 +92,7 @@ def sweep(
     maximum-contraction solve (a neighbouring pressure's shape).
 
     The maximum contraction is the first zero of F on the branch that starts at the relaxed
-    state (:func:`hpam_core.branch.max_contraction`; if a free-height solve lands on another
+    state (:func:`hpam_core.continuation.branch.max_contraction`; if a free-height solve lands on another
     branch, the sweep corrects it, and it never returns F < 0 below eps_max). A design that
     pressure cannot contract measurably (status NO_CONTRACTION) gives eps = 0 and F = 0 at
     every point.

@@ -12,7 +12,7 @@ holds as equalities; the planar alpha = 0 case has no y variables):
 
 W = M restricted to the free coordinates, M the Hessian of l over all 3N coordinates, J (J_y)
 the constraint Jacobian on the free (all) coordinates, db the motion of the fixed coordinates and
-d_theta the partial at fixed joints: exact, from :func:`hpam_core.energy.gradient_tangent` (p,
+d_theta the partial at fixed joints: exact, from :func:`hpam_core.model.energy.gradient_tangent` (p,
 the Ogden moduli, t and E I enter linearly; r, h_max, alpha move the end joints, the link length
 L of the constraints, the rubber's reference radii and slant lengths and the bending clamp angle)
 and, for the constraints, dc_k/dL = -(|d_k|^2 + L^2) / (2 L^2) and the turn of the azimuth
@@ -50,14 +50,14 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-from ._blas import single_thread_blas
-from .design import MuscleDesign
-from .energy import constants_tangent, gradient_tangents, objective
-from .solver import SolveResult, Status, solve
-from .solver.banded import BandedLinalg
-from .solver.extended import link_compliance
-from .solver.kkt import first_order
-from .solver.problem import ChainProblem
+from ..infra.blas import single_thread_blas
+from ..model.design import MuscleDesign
+from ..model.energy import constants_tangent, gradient_tangents, objective
+from ..solver import SolveResult, Status, solve
+from ..solver.banded import BandedLinalg
+from ..solver.extended import link_compliance
+from ..solver.kkt import first_order
+from ..solver.problem import ChainProblem
 
 #: Keys of :func:`sensitivities`, in order, with the unit each derivative is per.
 PARAMETERS: dict[str, str] = {
@@ -412,7 +412,7 @@ def sensitivities(
     derivative for a move into the valid range); the fiber fields are 0 when fiber_bending is
     off. A ``NO_CONTRACTION`` result (eps_max below the solver's resolution, reported as 0)
     gets 0 for every key: the reported eps stays 0 under small changes. By the implicit function
-    theorem on the KKT system, see :mod:`hpam_core.sensitivity`.
+    theorem on the KKT system, see :mod:`hpam_core.derivatives.sensitivity`.
 
     The derivatives are exact at the point ``result`` holds: their error follows its residual
     (about 1e-8 relative at the solver's default tolerance 1e-9, 1e-14 with

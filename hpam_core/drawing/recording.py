@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomic import atomic_target, check_file_target
+from ..continuation.sweep import SweepResult
+from ..infra.atomic import atomic_target, check_file_target
 from .geometry import fiber_strips, surface_mesh, surface_normals
-from .sweep import SweepResult
 
 MM_TO_M = 1e-3  # the recordings' 3D unit is the metre, as the robot recordings' (MuJoCo's)
 TIMELINE = "sim_time"  # the time of every robot recording (s)

@@ -1,0 +1,1 @@
+"""Calibration of a design to measured points (:mod:`.fit`)."""

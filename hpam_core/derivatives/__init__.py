@@ -1,0 +1,1 @@
+"""Exact design sensitivities of an equilibrium (:mod:`.sensitivity`)."""
