@@ -244,6 +244,25 @@ def _from_relaxed(spec: ModelSpec, p_kpa: float, method: str, options):
     return r, nit
 
 
+# Round-off slack of the comparison of f along the walk, relative to |f| + |f_rest|.
+F_MONOTONE_SLACK = 1e-12
+
+
+def _continues(r: SolveResult | None, last: SolveResult, f_rest: float) -> SolveResult | None:
+    """``r`` if it can continue the branch from ``last`` (F > 0 there), else None. Along one
+    branch f* rises while F > 0 (df*/d eps = F h_max), so a point with F > 0 and f below
+    ``last``'s was reached by a jump (a cold fallback onto another branch, or F crossed 0 twice
+    in between): h/r 17.6, alpha 36.8, t 9.2, 0.53 kPa, N 30: F 0.65 N at eps 2.6e-4, the warm
+    solve at 1.0e-3 failed and the cold one found F = 1.4 N with f 0.05 N mm lower; the walk
+    went on from there and the free-height solve's answer, eps 3.9e-4 (f higher than either),
+    was below the bracket it had made."""
+    if r is None or r.force_n <= 0.0:
+        return r
+    if r.f < last.f - F_MONOTONE_SLACK * (abs(last.f) + abs(f_rest)):
+        return None
+    return r
+
+
 def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton",
                     options: dict | None = None) -> SolveResult:
     """The maximum contraction on the branch from rest, by continuation in u = sqrt(eps) from
@@ -289,12 +308,12 @@ def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton
         un = min(2.0 * u, u + U_STEP)
         if un * un >= EPS_CEILING:
             break
-        r = at(un, prev)
+        r = _continues(at(un, prev), last, f_rest)
         for _ in range(WALK_HALVINGS):  # a step that fails is halved (a fold or a bend ahead)
             if r is not None:
                 break
             un = 0.5 * (u + un)
-            r = at(un, prev)
+            r = _continues(at(un, prev), last, f_rest)
         if r is None:
             break
         u = un
@@ -310,7 +329,7 @@ def rest_branch_max(design: MuscleDesign, p_kpa: float, *, method: str = "newton
             if u_next - u_last <= BRACKET_U_REL * u_last:
                 break
             um = 0.5 * (u_last + u_next)
-            r = at(um, [(last.h_mm, last.joints)])
+            r = _continues(at(um, [(last.h_mm, last.joints)]), last, f_rest)
             if r is None:
                 # no equilibrium found there from the F > 0 side: the bracket's top comes down
                 # (h/r 20, alpha 10, t 0.5, 0.1 kPa: the branch's F > 0 ends at eps 0.0018, the

@@ -48,3 +48,20 @@ def test_elastic_fibers_at_negligible_pressure_do_not_contract(law):
     rest = solve(spec, p, eps=0.0, x0=spec.design.relaxed_joints())
     assert rest.success and 0.0 < rest.force_n < 1e-4
     assert rest.f >= relaxed_objective(spec, p)  # the branch from rest: f* >= f_rest
+
+
+@pytest.mark.parametrize("law", [None, pytest.param(LinearElastic(), marks=pytest.mark.slow)])
+def test_the_walk_from_rest_does_not_continue_across_a_jump(law):
+    # h/r 17.6, alpha 36.8, t 9.2, 0.53 kPa, bending on, N 30 (the LHS case had N 243 and
+    # elastic fibers; N 30 fails the same way, for both laws): the walk's step past the zero
+    # of F failed warm and the cold retry landed on another branch with F > 0 but f lower
+    # (along one branch f rises while F > 0); the walk went on from there and raised 'branch
+    # from rest not found'. N = 61: eps_max 4.17e-4 (inextensible), 4.12e-4 (elastic)
+    d = _design(17.5895, 36.777, 9.1835, 30, True)
+    spec = ModelSpec(d) if law is None else ModelSpec(d, law)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = max_contraction(spec, 0.5268)
+    assert r.success and r.status == Status.CONVERGED
+    assert 3.5e-4 < r.eps < 4.5e-4
+    assert r.f > relaxed_objective(spec, 0.5268)
