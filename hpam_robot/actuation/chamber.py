@@ -165,9 +165,12 @@ class ChamberModel:
 
     def volume_m3(self, eps, p_kpa) -> NDArray:
         """Chamber volume (muscle + tube, m^3) at (eps, p_kpa), the bilinear values the step uses."""
-        e, p = np.broadcast_arrays(np.asarray(eps, float), np.asarray(p_kpa, float))
-        x = np.clip(e.ravel() * self.a0, 0.0, self.x_hi)
-        y = np.clip(p.ravel() * self.inv_dp, 0.0, self.y_hi)
+        e, p = np.asarray(eps, float), np.asarray(p_kpa, float)
+        if e.shape != p.shape or e.ndim != 1:
+            e, p = np.broadcast_arrays(e, p)
+        # np.clip's values by np.minimum/np.maximum (the same, NaN included; no wrapper cost)
+        x = np.minimum(np.maximum(e.ravel() * self.a0, 0.0), self.x_hi)
+        y = np.minimum(np.maximum(p.ravel() * self.inv_dp, 0.0), self.y_hi)
         v, _, _ = self._cell(x, y)
         return (v + self.v_tube).reshape(e.shape)
 

@@ -51,13 +51,32 @@ def fiber_stress_mpa(table, design: MuscleDesign | None, eps, force_n, p_kpa) ->
     and pressure ``p_kpa`` (kPa), elementwise: the table's own if it records them, else the
     lid-balance estimate of ``design``, else NaN. Pressures are clipped to the table's range,
     contractions to >= 0."""
-    p = np.clip(np.asarray(p_kpa, dtype=float), 0.0, float(table.p_kpa_max))
-    if records_fiber_stress(table):
-        e = np.maximum(np.asarray(eps, dtype=float), 0.0)
-        return np.asarray(table.fiber_stress_mpa(e, p), dtype=float)
-    if design is None:
-        return np.full(np.shape(p), np.nan)
-    return lid_balance_stress_mpa(design, force_n, p)
+    return FiberStress(table, design)(eps, force_n, p_kpa)
+
+
+class FiberStress:
+    """:func:`fiber_stress_mpa` of one table and design, its constants worked out once (an env
+    step's readout): ``FiberStress(table, design)(eps, force_n, p_kpa)``, the same values."""
+
+    def __init__(self, table, design: MuscleDesign | None) -> None:
+        self.table, self.design = table, design
+        self._p_max = float(table.p_kpa_max)
+        self._records = records_fiber_stress(table)
+        if design is not None:  # lid_balance_stress_mpa's constants, in its order
+            self._area_lid_mm2 = math.pi * design.r_mm**2
+            cos_b = design.h_max_mm / design.fiber_length_mm
+            a_f = math.pi * design.fiber_diameter_mm**2 / 4.0
+            self._den = design.n_fibers * a_f * cos_b
+
+    def __call__(self, eps, force_n, p_kpa) -> NDArray:
+        p = np.minimum(np.maximum(np.asarray(p_kpa, dtype=float), 0.0), self._p_max)
+        if self._records:
+            e = np.maximum(np.asarray(eps, dtype=float), 0.0)
+            return np.asarray(self.table.fiber_stress_mpa(e, p), dtype=float)
+        if self.design is None:
+            return np.full(np.shape(p), np.nan)
+        f = np.asarray(force_n, dtype=float)
+        return (f + 1e-3 * p * self._area_lid_mm2) / self._den
 
 
 def fiber_strength_mpa(table) -> float:
@@ -80,7 +99,10 @@ class StrengthWatch:
         self.warned = False
 
     def check(self, sigma_mpa, strength_mpa: float, t_s: float) -> bool:
-        over = bool(np.nanmax(sigma_mpa) > strength_mpa)
+        top = float(np.max(sigma_mpa))  # nanmax's value when no stress is NaN, cheaper
+        if math.isnan(top):
+            top = float(np.nanmax(sigma_mpa))
+        over = bool(top > strength_mpa)
         if over and not self.warned:
             self.warned = True
             warnings.warn(f"{self.who}: a fiber stress of {np.nanmax(sigma_mpa):.0f} MPa "
@@ -91,5 +113,5 @@ class StrengthWatch:
         return over
 
 
-__all__ = ["StrengthWatch", "fiber_strength_mpa", "fiber_stress_mpa", "lid_balance_stress_mpa",
+__all__ = ["FiberStress", "StrengthWatch", "fiber_strength_mpa", "fiber_stress_mpa", "lid_balance_stress_mpa",
            "records_fiber_stress"]

@@ -157,7 +157,9 @@ class AirLedger:
 
     def __init__(self, gas, dt_s: float) -> None:
         self.dt_s = float(dt_s)
-        self._gas = (gas.supply_kpa, gas.atmosphere_kpa, gas.rt_j_kg)
+        # supply_exergy_j's arithmetic in Python floats: (m rt) ln(P_s / P_atm)
+        self._rt = float(gas.rt_j_kg)
+        self._log_ratio = math.log((gas.supply_kpa + gas.atmosphere_kpa) / gas.atmosphere_kpa)
         self.reset()
 
     def reset(self) -> None:
@@ -169,12 +171,12 @@ class AirLedger:
         mass flow into each muscle over the step, ``air_nl`` (drawn in the step, normal
         litres), ``air_nl_episode``, ``supply_energy_j_episode`` (J). A step whose flows are
         not finite (a failed step) counts no air."""
-        if not (np.all(np.isfinite(dm_kg)) and np.all(np.isfinite(drawn_kg))):
+        if not (np.isfinite(dm_kg).all() and np.isfinite(drawn_kg).all()):
             dm_kg, drawn_kg = np.zeros_like(dm_kg), np.zeros_like(drawn_kg)
-        drawn = float(np.sum(drawn_kg))
-        drawn_nl = float(normal_litres(drawn))
+        drawn = float(drawn_kg.sum())
+        drawn_nl = drawn / RHO0_KG_M3 * 1e3  # normal_litres
         self.air_nl_episode += drawn_nl
-        self.energy_j_episode += float(supply_exergy_j(drawn, *self._gas))
+        self.energy_j_episode += drawn * self._rt * self._log_ratio  # supply_exergy_j
         info.update(air_mass_flow_kg_s=dm_kg / self.dt_s, air_nl=drawn_nl,
                     air_nl_episode=self.air_nl_episode,
                     supply_energy_j_episode=self.energy_j_episode)

@@ -287,9 +287,9 @@ class MuscleEnv(gym.Env):
     # ---- shared pieces -------------------------------------------------------------------------
     def _failure(self) -> str:
         d = self.data
-        if not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
             return "nonfinite_state"
-        if any(d.warning[i].number for i in range(len(d.warning))):
+        if d.warning.number.any():  # MuJoCo raised a warning (any kind)
             return "mujoco_warning"
         return self._robot_failure()
 

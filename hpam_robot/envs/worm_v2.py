@@ -76,7 +76,7 @@ from numpy.typing import NDArray
 from hpam_core import MuscleDesign, preset
 
 from ..actuation.chamber import ChamberModel
-from ..actuation.fibers import StrengthWatch, fiber_strength_mpa, fiber_stress_mpa
+from ..actuation.fibers import FiberStress, StrengthWatch, fiber_strength_mpa
 from ..analysis.air import AirLedger, AirMeter
 from ..robots.worm import WormConfig
 from ..robots.worm_parts import V2_LINE, worm_v2_changes
@@ -148,6 +148,7 @@ class WormEnv(WormEnvV0):
         self._air = AirLedger(chamber.gas, self.dt)
         self._strength = StrengthWatch("Worm-v2")
         self._fiber_strength_mpa = fiber_strength_mpa(self.bank.curves.table)
+        self._fiber_stress = FiberStress(self.bank.curves.table, self.config.muscle_design)
 
     def _robot_built(self) -> None:
         super()._robot_built()
@@ -173,8 +174,7 @@ class WormEnv(WormEnvV0):
         """The step's air (``dm_kg`` net, ``drawn_kg`` drawn, per muscle) and fibers in info."""
         info = self._air.step(info, dm_kg, drawn_kg)
         b = self.bank
-        sigma = fiber_stress_mpa(b.curves.table, self.config.muscle_design, b.eps, b.force_n,
-                                 b.pressure_kpa)
+        sigma = self._fiber_stress(b.eps, b.force_n, b.pressure_kpa)
         over = self._strength.check(sigma, self._fiber_strength_mpa, self.data.time)
         info.update(fiber_stress_mpa=np.asarray(sigma, dtype=float), fiber_over_strength=over)
         return info

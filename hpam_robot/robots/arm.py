@@ -70,6 +70,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import mujoco
@@ -82,7 +83,7 @@ from .. import units
 from .._validate import check_range as _check
 from ..actuation.bank import CurveResolution, ForceLookup, MuscleCurves
 from ..actuation.chamber import ChamberModel
-from ..actuation.fibers import fiber_strength_mpa, fiber_stress_mpa
+from ..actuation.fibers import FiberStress, fiber_strength_mpa
 from ..actuation.pneumatics import GasConfig
 from ..actuation.stability import (
     Element,
@@ -134,6 +135,8 @@ MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
 
 N_PER_SEGMENT = 3
 """Muscles per segment."""
+_NEXT = np.array([1, 2, 0])  # muscle j+1 mod 3 of a segment (np.roll(-1), without its cost)
+_PREV = np.array([2, 0, 1])  # muscle j-1 mod 3 (np.roll(1))
 
 NEIGHBOUR_CONTACT = ("off", "stop", "pairs")
 """What the arm does where neighbouring bulges meet (:attr:`ArmConfig.neighbour_contact`)."""
@@ -865,7 +868,7 @@ class Arm(MuscleRobot):
         (j, j+1 mod 3), sqrt(3) muscle_offset - (r_j + r_j+1); < 0: the bulges overlap (the
         free-membrane model no longer holds; :attr:`ArmConfig.neighbour_contact`)."""
         r = self.bulge_radius_m().reshape(self.n_segments, N_PER_SEGMENT)
-        return SQRT3 * self.config.muscle_offset_m - (r + np.roll(r, -1, axis=1))
+        return SQRT3 * self.config.muscle_offset_m - (r + r[:, _NEXT])
 
     def at_contact_stop(self, tol_m: float = 1e-5) -> NDArray:
         """Muscles held by the neighbour contact (bool, (n_muscles,)): with 'stop' a length within
@@ -877,8 +880,8 @@ class Arm(MuscleRobot):
             return self.bank.lengths_m <= c.min_length_m + tol_m
         if c.pair_min_length_m > 0.0:
             L = self.bank.lengths_m.reshape(self.n_segments, N_PER_SEGMENT)
-            held = (L + np.roll(L, -1, axis=1)) <= c.pair_min_length_m + tol_m  # pair (i, i+1)
-            return (held | np.roll(held, 1, axis=1)).reshape(-1)
+            held = (L + L[:, _NEXT]) <= c.pair_min_length_m + tol_m  # pair (i, i+1)
+            return (held | held[:, _PREV]).reshape(-1)
         return np.zeros(self.n_muscles, dtype=bool)
 
     def fiber_stress_mpa(self) -> NDArray:
@@ -886,8 +889,11 @@ class Arm(MuscleRobot):
         chamber pressure (:func:`hpam_robot.actuation.fibers.fiber_stress_mpa`: the table's own
         where it records them, the solver's; else the lid's force-balance estimate)."""
         b = self.bank
-        return fiber_stress_mpa(b.curves.table, self.config.muscle_design, b.eps, b.force_n,
-                                b.pressure_kpa)
+        return self._fiber_stress(b.eps, b.force_n, b.pressure_kpa)
+
+    @cached_property
+    def _fiber_stress(self) -> FiberStress:
+        return FiberStress(self.bank.curves.table, self.config.muscle_design)
 
     @property
     def fiber_strength_mpa(self) -> float:

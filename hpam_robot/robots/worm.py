@@ -600,6 +600,9 @@ def write_mjcf(config: WormConfig = WormConfig(), path: str | Path | None = None
                       path if path is not None else MODELS_DIR / "worm.xml")
 
 
+_PYRAMIDAL = int(mujoco.mjtCone.mjCONE_PYRAMIDAL)
+
+
 class Worm(MuscleRobot):
     """A compiled worm with its muscle bank: the physics the gait, examples and envs drive
     (:class:`~.base.MuscleRobot`: ``Worm(config, table, *, curves, valve_tau_s)``; ``curves``:
@@ -778,12 +781,22 @@ class Worm(MuscleRobot):
         """Total wall normal force on each muscle's pads (N), from the current contacts."""
         out = np.zeros(self.n)
         d, m = self.data, self.model
-        for i in range(d.ncon):
-            con = d.contact[i]
-            k = max(self._pad_geom_muscle[con.geom1], self._pad_geom_muscle[con.geom2])
-            if k >= 0:
-                mujoco.mj_contactForce(m, d, i, self._cf)
-                out[k] += self._cf[0]
+        if d.ncon == 0:
+            return out
+        con = d.contact
+        g, pad = con.geom, self._pad_geom_muscle
+        k = np.maximum(pad[g[:, 0]], pad[g[:, 1]])
+        adr = con.efc_address
+        sel = (k >= 0) & (adr >= 0)  # a pad's contact in the solve (else its force is 0)
+        if m.opt.cone == _PYRAMIDAL and (con.dim[sel] == 3).all():
+            # mj_contactForce's normal force of a pyramidal condim-3 contact, vectorised: the
+            # sum of its four pyramid forces in order (mju_decodePyramid), added in contact order
+            a, f = adr[sel], d.efc_force
+            np.add.at(out, k[sel], ((f[a] + f[a + 1]) + f[a + 2]) + f[a + 3])
+            return out
+        for i in np.flatnonzero(sel):
+            mujoco.mj_contactForce(m, d, int(i), self._cf)
+            out[k[i]] += self._cf[0]
         return out
 
     def wall_force_model_n(self) -> NDArray:
