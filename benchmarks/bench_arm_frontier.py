@@ -103,6 +103,9 @@ def tip_trace(arm, cmds: np.ndarray) -> tuple[np.ndarray, bool]:
 V2_REF_DT_S = 1e-5
 V2_DTS = (1e-4, 2.5e-4, 5e-4, 6.25e-4, 1e-3, 1.25e-3, 2.5e-3)  # each divides SAMPLE_S
 V2_TOL, V2_BAD = 0.02, 0.05
+ISTIFF_ALPHA = 1.0
+"""alpha of the ``istiff`` rows (the plugin's implicit stiffness, gas models only): Arm-v2's
+own ``implicit_stiffness`` when it sets one, else this."""
 
 
 def v2_valves() -> dict:
@@ -140,10 +143,16 @@ def v2_main(quick: bool) -> int:
     print(f"== Arm-v2: tip error against the same model at dt {V2_REF_DT_S:g} s (Euler, default "
           f"curves; constraints' time constant {tc:g} s whatever dt); CPU = process time; "
           f"{DURATION_S:g} s of random commands held {HOLD_S:g} s (seed 3)")
-    print(f"{'valve':10} {'dt s':>8} {'guard':>6} {'dt_max':>8} {'us/step':>8} {'CPU/sim s':>9} "
+    print(f"{'valve':16} {'dt s':>8} {'guard':>6} {'dt_max':>8} {'us/step':>8} {'CPU/sim s':>9} "
           f"{'trace err mm':>12} {'%':>6} {'hold-end %':>10}")
     rows = []
+    alpha = base.implicit_stiffness or ISTIFF_ALPHA
+    modes = {}
     for vname, vkw in valves.items():
+        modes[vname] = {**vkw, "implicit_stiffness": 0.0}
+        if base.with_(**vkw).gas is not None:  # the implicit stiffness needs the gas model
+            modes[f"{vname} istiff"] = {**vkw, "implicit_stiffness": alpha}
+    for vname, vkw in modes.items():
         def go(dt, vkw=vkw):
             cfg = base.with_(**vkw, timestep_s=dt, limit_timeconst_s=tc)
             arm = Arm(cfg, curves=curves, stability="off")
@@ -157,14 +166,14 @@ def v2_main(quick: bool) -> int:
         ends = slice(per_hold - 1, None, per_hold)
         for dt in V2_DTS:
             if 2 * dt > tc:
-                print(f"{vname:10} {dt:8.2e} {'config':>6}  (limit_timeconst_s {tc:g} < 2 dt)")
+                print(f"{vname:16} {dt:8.2e} {'config':>6}  (limit_timeconst_s {tc:g} < 2 dt)")
                 continue
             tips, ok, cpu, a = go(dt)
             err = float(np.max(np.linalg.norm(tips - ref, axis=1))) / exc if ok else np.inf
             end = float(np.max(np.linalg.norm(tips[ends] - ref[ends], axis=1))) / exc \
                 if ok else np.inf
             rows.append((vname, dt, a, err))
-            print(f"{vname:10} {dt:8.2e} {'ok' if a.ok else 'refuse':>6} {a.dt_max_s:8.2e} "
+            print(f"{vname:16} {dt:8.2e} {'ok' if a.ok else 'refuse':>6} {a.dt_max_s:8.2e} "
                   f"{cpu / DURATION_S * dt * 1e6:8.1f} {cpu / DURATION_S:9.3f} "
                   f"{1e3 * err * exc:12.3f} {100 * err:6.2f} {100 * end:10.2f}", flush=True)
     acc = [r for r in rows if r[2].ok]
@@ -178,7 +187,8 @@ def v2_main(quick: bool) -> int:
                   f"(limiting: {a.limiting.name}, dt / limit {dt / a.limiting.limit_s:.2f})")
     if base.timestep_s:
         for vname, dt, a, err in rows:
-            if dt == base.timestep_s and vname == "gas (v2)":
+            default = "gas (v2) istiff" if base.implicit_stiffness else "gas (v2)"
+            if dt == base.timestep_s and vname == default:
                 print(f"Arm-v2 default dt {dt:g} s (gas): tip error {100 * err:.2f} % "
                       f"({'within' if err <= V2_TOL else 'BEYOND'} 2 %)")
     return 0

@@ -484,9 +484,9 @@ static void hpam_force_slopes(const mjtNum* h, double L, double p, double* dfdl,
   const mjtNum* V = h + HPAM_CURVES_HEADER;
   const size_t row = (size_t)(n_e + 1) * (size_t)nf;
   double x = L * a1 + h[HPAM_CURVES_A0], y = p * inv_dp;
-  /* below p = 0 the force is clamped at F(L, 0) but the slope of the first cell is kept: a
-     vented muscle's pressure crosses 0 within a step (the gas spring) */
-  int in_x = 1, in_y = y < (double)n_p;
+  /* the slopes of the function the force evaluates: 0 along an axis where it is clamped
+     (beyond h_max the fiber stop holds the muscle; below p = 0 the force is F(L, 0)) */
+  int in_x = x > x_lo && x < x_hi, in_y = y > 0.0 && y < (double)n_p;
   if (!(x >= x_lo)) x = x_lo;
   if (x > x_hi) x = x_hi;
   if (!(y >= 0.0)) y = 0.0;
@@ -638,7 +638,7 @@ static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, doubl
   if (!fill) q = -q;
   double num = n * (rt * q - P * dvdt);
   double den = (v + v_tube) + n * P * (dvdy * dvdp_scale);
-  if (dpdl) *dpdl = -((n * P * (dvdx * a1)) / den) * 1e-3;
+  if (dpdl) *dpdl = moving ? -((n * P * (dvdx * a1)) / den) * 1e-3 : 0.0;
   return (num / den) * 1e-3;
 }
 

@@ -118,6 +118,14 @@ ARM_GAS_SPRING_SAFETY = 1.5
 Arm-v2 grid: at 1.35 x its limit the tip is 0.37 % (default gas) and 1.7 % (C x 4) off, at
 1.69 x 0.87 % and 5.2 %)."""
 
+ARM_IMPLICIT_SAFETY = 1.5
+"""The arm guard's margin on the muscle curve and the trapped gas's spring when the muscles'
+stiffness is integrated implicitly (``implicit_stiffness`` > 0 with the gas model), from
+``benchmarks/bench_arm_frontier.py`` (alpha 1, against the same model at 1e-5 s): at 1.35 x the
+gas spring's limit (5e-4 s) the gas line is 1.5 % off and 4x its conductance 4.4 %, at 1.69 x
+1.7 % and 5.7 %: the same margin as explicit (:data:`ARM_GAS_SPRING_SAFETY`); the implicit
+stiffness gains the arm no timestep."""
+
 ARM_SAFETY = 1.0
 """The arm's stability guard accepts a timestep up to the explicit stability limit of its
 stiffest element itself (the worm's guard keeps 0.2 of it,
@@ -158,7 +166,11 @@ bulges meet (:attr:`ArmConfig.neighbour_contact` 'pairs'), and the gas model thr
 and tube (:func:`.arm_parts.v2_gas`: CKD M3GA1, 1 m of 2.5 mm bore). Timestep 5e-4 s with
 the constraints' time constant fixed at 2e-3 s (it no longer follows dt), chosen on
 ``benchmarks/bench_arm_frontier.py`` (issue 22): the tip within 0.4 % of the same model at dt
-1e-5 s with the default gas model; 1e-3 s is 3.1 % off (the trapped gas's spring)."""
+1e-5 s with the default gas model; 1e-3 s is 3.1 % off (the trapped gas's spring). The
+implicit stiffness (``implicit_stiffness``) brings 1e-3 s to 1.4 % on the random-command trace
+(alpha 0.5; 1.8 % at 0.75) but is not the default: at 1e-3 s a muscle held against its contact
+stop keeps vibrating (0.1-0.6 m/s after 0.6 s, alpha 0.5-1; MuJoCo's constraint solve does not
+see the implicit damping), where the explicit 5e-4 s settles."""
 
 
 @dataclass(frozen=True)
@@ -684,15 +696,22 @@ class Arm(MuscleRobot):
         k = cv.max_stiffness_n_per_m()
         w = fastest_mode_rad_s(k * JtJ, M)
         m_eff = k / w**2
-        out = [muscle_element(k, m_eff, self.pressure_rise_kpa_s(), cv.p_kpa_max)]
+        # with the implicit stiffness (gas model) the muscle's springs are solved implicitly:
+        # their elements keep their explicit limits and take the implicit margin
+        implicit = self.config.implicit_stiffness > 0 and self.chamber is not None
+        mus = muscle_element(k, m_eff, self.pressure_rise_kpa_s(), cv.p_kpa_max)
+        out = [Element("muscle curve (implicit)", mus.limit_s, mus.detail,
+                       safety=ARM_IMPLICIT_SAFETY) if implicit else mus]
         if self.chamber is not None:
             # the trapped gas is compressed by the motion at once, whatever the valve: not
             # valve-limited (measured: valve-limited, the default gas at 1e-3 s was accepted
             # at 0.78 x its muscle limit and was 59 % off; benchmarks/bench_stability.py)
             kg = self.chamber.gas_spring_n_per_m()
-            out.append(Element("gas spring", spring_limit_s(kg, m_eff),
+            out.append(Element("gas spring (implicit)" if implicit else "gas spring",
+                               spring_limit_s(kg, m_eff),
                                f"trapped gas {kg:.3g} N/m on {m_eff:.3g} kg",
-                               safety=ARM_GAS_SPRING_SAFETY))
+                               safety=ARM_IMPLICIT_SAFETY if implicit else
+                               ARM_GAS_SPRING_SAFETY))
         for name, kd, unit in (("axial spring", k_slide, "N/m"),
                                ("hinge springs", k_hinge, "N m/rad")):
             w = fastest_mode_rad_s(np.diag(kd), M)

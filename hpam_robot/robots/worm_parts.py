@@ -36,17 +36,20 @@ from .arm_parts import ONYX, HelicalSpring, Material, muscle_mass_kg, plate_mass
 __all__ = ["POLYURETHANE", "V2_LINE", "V2_NUMERICS", "WORM_SPRING", "TubeBundle",
            "worm_v2_changes"]
 
-V2_NUMERICS = {"timestep_s": 2.5e-4, "limit_timeconst_s": 1e-3, "n_pads": 2,
+V2_NUMERICS = {"timestep_s": 5e-4, "limit_timeconst_s": 1e-3, "n_pads": 2,
                "wall_contact": "planes", "pad_modulus_pa": 2.45e6, "cone": "pyramidal",
-               "guard_model": "calibrated"}
+               "guard_model": "calibrated", "implicit_stiffness": 1.0}
 """The v2 worm's timestep and contact settings (issue 22, chosen on
 ``benchmarks/bench_frontier_worm.py``): 2 pads per muscle on explicit pad-plane pairs (the
 cheaper step), a pad contact with the static stiffness of a 50 Shore A rubber layer (E 2.45 MPa
 by Gent's relation; k_n = E pi rho^2 / t) at a constraint time constant of 1e-3 s that no longer
 follows dt (the guard refuses dt > tc / 2), and the calibrated stability guard. The timestep:
-2.5e-4 s, the largest the frontier puts within 2 % of the converged reference for the gas model
-(the trapped gas's spring, 2.1e5 N/m on the chain's 2.6 g mode, bounds explicit Euler near
-2.2e-4 s); the first-order valve allows 5e-4 s."""
+5e-4 s (tc / 2, the largest the contacts allow) with the muscles' stiffness integrated
+implicitly (``implicit_stiffness`` 1: backward Euler of the curve's slope and the trapped gas's
+spring, ``hpam_muscle.c``, solved by ``implicitfast``): within 1.3 % of the converged reference
+for the hand-made and a CEM-tuned gait, where explicit Euler is 5-13 % off (the trapped gas's
+spring, 2.1e5 N/m on the chain's 2.6 g mode, bounds it near 2.2e-4 s; the previous default
+was 2.5e-4 s)."""
 
 POLYURETHANE = Material(
     "polyurethane tube (TPU)", density_kg_m3=1120.0, youngs_modulus_pa=30e6,
@@ -125,6 +128,8 @@ def worm_v2_changes(design: MuscleDesign, n_muscles: int = 6, lid_thickness_m: f
             f"k = G d^4/(8 D^3 n_a) (Shigley; G {spring.material.shear_modulus_pa / 1e9:g} GPa)"
             if spring is not None else "no spring"),
         "spring_preload_n": "derived: free length = h_max (no preload)",
+        "implicit_stiffness": "numerical: backward Euler of the muscles' stiffness, chosen on "
+                              "benchmarks/bench_frontier_worm.py (issue 22)",
         "tether_drag_n_per_m": f"derived: {tubes.n_tubes} x SMC TU0604 tubes "
                                f"({tubes.mass_per_m_kg * 1e3:.1f} g/m) x friction "
                                f"{tubes.friction:g} (assumed)",

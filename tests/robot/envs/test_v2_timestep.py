@@ -34,20 +34,31 @@ def _worm_ok(cfg, curves) -> bool:
 
 
 def test_v2_defaults_are_the_frontier_choice(worm_v2):
-    assert worm_v2.timestep_s == 2.5e-4 and worm_v2.limit_timeconst_s == 1e-3
+    assert worm_v2.timestep_s == 5e-4 and worm_v2.limit_timeconst_s == 1e-3
     assert worm_v2.wall_contact == "planes" and worm_v2.guard_model == "calibrated"
     assert worm_v2.gas is not None  # the gas model is Worm-v2's default pneumatics
+    assert worm_v2.implicit_stiffness == 1.0  # backward Euler of the muscles' stiffness
     arm = ArmConfig(**ARM_V2_CHANGES)
     assert arm.timestep_s == 5e-4 and arm.limit_timeconst_s == 2e-3
+    assert arm.implicit_stiffness == 0.0  # 1e-3 s implicit: 1.4 %, but stops chatter
     env = gym.make("hpam/Worm-v2")
-    assert env.unwrapped.frame_skip == 80 and env.unwrapped.robot.stability.ok
+    u = env.unwrapped
+    assert u.frame_skip == 40 and u.robot.stability.ok
+    assert u.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     env.close()
 
 
+EXPLICIT = {"implicit_stiffness": 0.0}
+
+
 @pytest.mark.parametrize("changes,dt,accepted", [
-    ({}, 2.5e-4, True),  # the default: gas model, +0.09 % on the wave
-    ({}, 2e-4, True),
-    ({}, 5e-4, False),  # gas model at 5e-4 s: -5.4 % (the trapped gas's spring)
+    # errors: bench_frontier_worm.py --model v2 (4 s, hand-made wave / CEM gait, against the same
+    # model at dt 2.5e-5 s)
+    ({}, 5e-4, True),  # the default: gas model, implicit stiffness: WAVE / CEM
+    ({}, 2.5e-4, True),
+    ({"limit_timeconst_s": 2e-3}, 1e-3, False),  # implicit at 1e-3 s: IMP1E3
+    ({**EXPLICIT}, 2.5e-4, True),  # explicit: +0.2 % / +0.3 %
+    ({**EXPLICIT}, 5e-4, False),  # explicit at 5e-4 s: -6.0 % / -12.2 % (the trapped gas)
     ({**LAG, "valve_tau_s": 0.05}, 2.5e-4, True),  # -0.1 %
     ({**LAG, "valve_tau_s": 0.05}, 5e-4, True),  # -0.8 % (the first-order valve allows 5e-4 s)
     ({**LAG, "valve_tau_s": 0.005}, 5e-4, False),  # +0.7 % (wave) but +9.1 % (CEM gait)
@@ -73,15 +84,18 @@ def test_worm_guard_refuses_a_timestep_that_would_soften_the_contact(worm_v2):
 
 
 @pytest.mark.parametrize("valve,dt,accepted", [
-    ("gas", 5e-4, True),  # Arm-v2's default: 0.36 % on the tip
-    ("gas", 1e-3, False),  # 3.1 %
-    ("lag", 1e-3, True),  # 0.74 %
-    ("ideal", 2.5e-4, False),  # 3.8 %
+    ("gas", 5e-4, True),  # Arm-v2's default: 0.35 % on the tip
+    ("gas", 1e-3, False),  # 2.9 % (the trapped gas)
+    ("gas implicit", 5e-4, True),  # implicit stiffness alpha 1: 1.47 %
+    ("gas implicit", 1e-3, False),  # 2.75 % (and stops chatter)
+    ("lag", 1e-3, True),  # 0.76 %
+    ("ideal", 2.5e-4, False),  # 3.7 %
     ("ideal", 1e-4, True),  # 1.5 %
 ])
 def test_arm_guard_on_the_grid_corners(arm_curves, valve, dt, accepted):
     base = ArmConfig(**ARM_V2_CHANGES)
-    changes = {"gas": {}, "lag": {"gas": None, "valve_tau_s": 0.05},
+    changes = {"gas": {}, "gas implicit": {"implicit_stiffness": 1.0},
+               "lag": {"gas": None, "valve_tau_s": 0.05},
                "ideal": {"gas": None, "valve_tau_s": 0.0}}[valve]
     arm = Arm(base.with_(**changes, timestep_s=dt), stability="off")
     assert arm.stability.ok is accepted
