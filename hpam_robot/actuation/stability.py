@@ -67,18 +67,23 @@ CALIBRATED_SAFETY = {"muscle curve (rest)": 0.3, "muscle curve (working point)":
 element's explicit limit 2 / omega (an estimate, hence margins above 1 where the runs stay
 accurate beyond it), calibrated on error over the frontier grid of
 ``benchmarks/bench_frontier_worm.py`` (Worm-v2: dt 1e-4 .. 2e-3 s x 4 valves x 2 gaits x 2 cones
-x 2 constraint time constants, 88 rows, each against its own model at dt 2.5e-5 s): the margins
-of a search over 0.1 .. 2.5 that accept no row beyond 5 % and the most within 2 %: 62 accepted,
-60 of the 61 rows within 2 %, none beyond 5 %. Checked against the v1-mass grid too (10 g lids,
-the free table: 108 rows, none accepted beyond 5 %). Pad servo and return spring keep 0.8
-(never limiting on either grid)."""
+x 2 constraint time constants, explicit and implicit muscles, 124 rows, each against its own
+model at dt 2.5e-5 s; ``benchmarks/results/frontier/worm_v2.txt``): the margins of a search over
+0.1 .. 2.5 that accept no row beyond 5 % and the most within 2 %: 94 accepted, 92 of the 93 rows
+within 2 %, none beyond 5 %. Checked against the v1-mass grid too (10 g lids, the free table:
+108 rows, none accepted beyond 5 %). Pad servo and return spring keep 0.8 (never limiting on
+either grid)."""
 
 CALIBRATED_SAFETY_IMPLICIT = {"muscle curve (rest)": 2.5, "muscle curve (working point)": 2.5,
                               "gas spring": 2.5}
 """The calibrated margins of the muscle's elements when its stiffness is integrated implicitly
 (a robot's ``implicit_stiffness`` > 0 with the gas model: the plugin's linearly implicit step,
-``hpam_muscle.c``): the explicit limit 2 / omega no longer bounds stability, but the step's
-lag (alpha dt) and the curve's nonlinearity over a step still bound accuracy. Provisional."""
+``hpam_muscle.c``): the explicit limit 2 / omega no longer bounds stability, but the step's lag
+(alpha dt) and the curve's nonlinearity over a step still bound accuracy. From the same grid
+(its implicit rows, alpha 1): the smallest margin of the search (0.1 .. 4) that accepts every
+implicit row within 2 %: 2.5 x the trapped gas's limit (2.2e-4 s on Worm-v2) accepts 5e-4 s
+(+0.2 .. +0.8 % wave, +0.3 .. -1.6 % CEM over the 4 contact settings) and refuses 1e-3 s (-81 ..
+-148 %)."""
 
 MODES = ("raise", "warn", "off")
 
