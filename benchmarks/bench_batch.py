@@ -16,6 +16,18 @@ of the two-core bound.
 
 The load average is printed with each table: the machine may be shared, so compare ratios.
 Run: ``.venv/bin/python benchmarks/bench_batch.py [--reps R] [--env-steps N] [--quick]``.
+
+Issue 22's table (``--v2``): Worm-v1/v2 and Arm-v1/v2 at their registered defaults (the
+timestep and control period are read from each env's config, never assumed here), one env and
+the native vector env of 64 envs (its default threads: every core), beside each model's
+``mj_step`` per core and MuJoCo's humanoid (Gymnasium's ``humanoid.xml`` asset) in the same
+process. On a quiet machine, the final figures in one run of about two minutes:
+
+    .venv/bin/python benchmarks/bench_batch.py --v2 --idle-table
+
+(wall-clock env steps/s judged against the targets: Worm-v2 one env >= 500, native >= 2000,
+Arm-v2 native >= 5000; it prints the load average first and says when the machine is not quiet).
+``--v2`` alone adds the worm's mj_step profile and judges on CPU time (a loaded machine).
 """
 
 from __future__ import annotations
@@ -225,17 +237,31 @@ def profile_table(seconds: float = 1.0) -> None:
             + f" {np.mean(its):9.2f}")
 
 
-def v2_table(env_steps: int, reps: int) -> None:
+def v2_table(env_steps: int, reps: int, idle: bool = False) -> None:
     """Issue 22: the v2 scenes beside v1, in one process: one env and the native vector env (64
     envs, its default thread count: every core) in env steps/s, and each model's mj_step per
-    core beside MuJoCo's humanoid (Gymnasium's asset), alternating, median of ``reps``."""
+    core beside MuJoCo's humanoid (Gymnasium's asset), alternating, median of ``reps``.
+    ``idle``: the final table of a quiet machine, targets judged on the wall-clock figures
+    (else on the CPU figures, which a shared machine's load moves less)."""
+    load = os.getloadavg()[0]
     print(f"\n== v2 throughput (issue 22): env steps/s, median of {reps}, {_load()} at the "
-          f"start, {os.cpu_count()} CPUs (a shared machine: a loaded figure; compare the ratios)")
+          f"start, {os.cpu_count()} CPUs")
+    if idle:
+        quiet = load < 0.5
+        print(f"(--idle-table: targets judged on the wall figures; the machine is "
+              f"{'quiet' if quiet else 'NOT quiet: these figures are loaded ones'})")
+    else:
+        print("(a shared machine: a loaded figure; compare the ratios)")
     print("wall: env steps per wall second (what the load leaves us); CPU: per CPU second of "
           "this process (one env: one core's worth; native: over its threads, so x 2 cores is "
-          "its quiet-machine estimate); targets judged on the CPU figures")
+          "its quiet-machine estimate); targets judged on the "
+          f"{'wall' if idle else 'CPU'} figures")
+    if idle:
+        print("pipe4: the native env with pipeline=4 (physics of the next chunk of worlds beside "
+              "the env code of the last; hpam_robot.envs.vector), wall")
     print(f"{'env':13} {'dt s':>8} {'skip':>5} {'one wall':>9} {'one CPU':>9} {'nat wall':>9} "
-          f"{'nat CPU':>9} {'nat x2':>8} {'one: target':>13} {'native: target':>15}")
+          f"{'nat CPU':>9} {'nat x2':>8}" + (f" {'pipe4':>8}" if idle else "")
+          + f" {'one: target':>13} {'native: target':>15}")
     rng = np.random.default_rng(0)
     models = {}
     for env_id in V2_IDS:
@@ -244,21 +270,29 @@ def v2_table(env_steps: int, reps: int) -> None:
             continue
         one = gymnasium.make(env_id)
         native = gymnasium.make_vec(env_id, num_envs=64, vectorization_mode="vector_entry_point")
-        r1, r64 = [], []
+        piped = gymnasium.make_vec(env_id, num_envs=64, vectorization_mode="vector_entry_point",
+                                   pipeline=4) if idle else None
+        r1, r64, rp = [], [], []
         for _ in range(reps):
             r1.append(_env_rates(one, env_steps, 1, rng))
             r64.append(_env_rates(native, max(4, env_steps // 8), 64, rng))
+            if piped is not None:
+                rp.append(_env_rates(piped, max(4, env_steps // 8), 64, rng)[0])
         u = one.unwrapped
         models[env_id] = (u.model, u.bank)
         t_one, t_nat = V2_TARGETS.get(env_id, (None, None))
         (aw, ac), (bw, bc) = np.median(r1, axis=0), np.median(r64, axis=0)
         b2 = 2.0 * bc
-        tgt1 = "" if t_one is None else f">= {t_one:g}: {'yes' if ac >= t_one else 'NO'}"
-        tgt2 = "" if t_nat is None else f">= {t_nat:g}: {'yes' if b2 >= t_nat else 'NO'}"
+        one_fig, nat_fig = (aw, bw) if idle else (ac, b2)
+        tgt1 = "" if t_one is None else f">= {t_one:g}: {'yes' if one_fig >= t_one else 'NO'}"
+        tgt2 = "" if t_nat is None else f">= {t_nat:g}: {'yes' if nat_fig >= t_nat else 'NO'}"
+        pipe = f" {float(np.median(rp)):8.1f}" if idle else ""
         print(f"{env_id:13} {u.model.opt.timestep:8.1e} {u.frame_skip:5d} {aw:9.1f} {ac:9.1f} "
-              f"{bw:9.1f} {bc:9.1f} {b2:8.1f} {tgt1:>13} {tgt2:>15}", flush=True)
+              f"{bw:9.1f} {bc:9.1f} {b2:8.1f}{pipe} {tgt1:>13} {tgt2:>15}", flush=True)
         one.close()
         native.close()
+        if piped is not None:
+            piped.close()
     print(f"\nmj_step per CPU second (one thread, in this process, alternating; {_load()}); "
           "the humanoid as shipped (its own options: "
           "solver, iterations, timestep), from its initial pose")
@@ -304,8 +338,14 @@ def main() -> None:
     ap.add_argument("--env-steps", type=int, default=64, help="env steps per timing of one env")
     ap.add_argument("--quick", action="store_true", help="3 repetitions, shorter runs")
     ap.add_argument("--v2", action="store_true", help="only the issue-22 table (v2 beside v1)")
+    ap.add_argument("--idle-table", action="store_true",
+                    help="with --v2: the final table on a quiet machine (wall-clock targets, "
+                         "no profile; about two minutes)")
     args = ap.parse_args()
     reps = 3 if args.quick else args.reps
+    if args.v2 and args.idle_table:
+        v2_table(args.env_steps, 3, idle=True)
+        return
     if args.v2:
         profile_table(0.5 if args.quick else 2.0)
         v2_table(args.env_steps // (2 if args.quick else 1), reps)

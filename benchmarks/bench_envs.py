@@ -10,7 +10,9 @@ Columns of the throughput table: env steps/s (one env step = one control period 
 ``frame_skip`` physics steps), the same in physics steps/s, and the ratio to ``mj_step`` of the
 env's own model with the controls held (the muscles run inside it, in the engine plugin; the
 env's observation/reward/termination work is the overhead). The in-engine muscles against bare
-physics without them: bench_engine.py; native vector envs: bench_batch.py.
+physics without them: bench_engine.py; native vector envs: bench_batch.py. Issue 22's final
+table (v2 beside v1, one env and the native vector env, mj_step beside MuJoCo's humanoid), on a
+quiet machine: ``.venv/bin/python benchmarks/bench_batch.py --v2 --idle-table``.
 """
 
 from __future__ import annotations

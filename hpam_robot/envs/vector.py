@@ -14,6 +14,13 @@ persistent ``mujoco.batch.Batch`` of their model. A step
 3. copies each world back into its env's MjData (``Batch.get_data``: state and derived fields, as
    ``mj_step`` leaves them) and lets the env compute observation, reward and info.
 
+With ``pipeline=k`` > 1, steps 2 and 3 overlap: the worlds in k chunks, a worker thread steps
+the next chunk (the batch releases the GIL) while Python computes the outputs of the last one,
+so Python's share of the step can run beside the physics instead of after it. The worlds, and so
+every output, are the same whatever the chunks. Off by default: on the shared 2-core machine
+(load 8-9) it measured 3-7 % fewer env steps per CPU second and no wall-clock gain; the idle
+table of ``benchmarks/bench_batch.py --v2 --idle-table`` measures it on a quiet one.
+
 So observations, rewards, terminations, truncations and infos are those of a loop over the
 single envs (``tests/robot/envs/test_vector.py`` checks them bit for bit against
 ``gymnasium.vector.SyncVectorEnv``). Autoreset is Gymnasium 1.x's default, next step: the step
@@ -25,7 +32,9 @@ goes to each single env.
 
 from __future__ import annotations
 
+import itertools
 import os
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
 
 import mujoco
@@ -56,6 +65,10 @@ class MuscleVectorEnv(VectorEnv):
     max_episode_steps : int or None
         Truncate after this many steps of an episode (as ``TimeLimit``), in [1, 1e9]; None: no
         time limit.
+    pipeline : int
+        Chunks of worlds whose physics (a worker thread) overlaps the env code of the previous
+        chunk (the module docstring), in [1, 64]; 1 (default): no worker thread. Results do not
+        depend on it.
     **env_kwargs : the single env's arguments; ``render_mode`` ``"rgb_array"`` or
         ``"depth_array"`` (each world's env renders its own MjData, brought up to date after
         every step): ``render()`` returns a tuple of ``num_envs`` frames, as
@@ -67,7 +80,8 @@ class MuscleVectorEnv(VectorEnv):
                                 "render_modes": ["rgb_array", "depth_array"]}
 
     def __init__(self, num_envs: int, *, num_threads: int | None = None,
-                 max_episode_steps: int | None = None, **env_kwargs: Any) -> None:
+                 max_episode_steps: int | None = None, pipeline: int = 1,
+                 **env_kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or \
                 not 1 <= num_envs <= 4096:
             raise ValueError(f"num_envs must be an integer in [1, 4096], got {num_envs!r}")
@@ -83,6 +97,9 @@ class MuscleVectorEnv(VectorEnv):
                 not 1 <= max_episode_steps <= 1e9):
             raise ValueError(f"max_episode_steps must be an integer in [1, 1e9] or None, got "
                              f"{max_episode_steps!r}")
+        if isinstance(pipeline, bool) or not isinstance(pipeline, (int, np.integer)) or \
+                not 1 <= pipeline <= 64:
+            raise ValueError(f"pipeline must be an integer in [1, 64], got {pipeline!r}")
         if env_kwargs.get("randomize"):
             raise ValueError("randomize: the native vector env steps one model for every world; "
                              "for domain randomisation use gymnasium.make_vec(..., "
@@ -93,6 +110,8 @@ class MuscleVectorEnv(VectorEnv):
                              f"for the vector env (human: a single env), got {render_mode!r}")
         self.num_envs = int(num_envs)
         self.num_threads = int(num_threads)
+        self.pipeline = int(pipeline)
+        self._worker: ThreadPoolExecutor | None = None
         self.max_episode_steps = None if max_episode_steps is None else int(max_episode_steps)
         self.envs = [self.env_class(**env_kwargs) for _ in range(self.num_envs)]
         e0 = self.envs[0]
@@ -126,6 +145,40 @@ class MuscleVectorEnv(VectorEnv):
         for i in ids:
             e = self.envs[i]
             mujoco.mj_getState(e.model, e.data, self._state[i], _STATE)
+
+    def _physics(self, ids: list[int]) -> None:
+        """Step worlds ``ids`` ``frame_skip`` physics steps and copy each back into its env's
+        MjData (the one thread using the batch while it runs)."""
+        self.batch.step(ids, nstep=self.frame_skip)
+        for i in ids:
+            self.batch.get_data(i, self.envs[i].data)
+
+    def _start_physics(self, active: list[int]) -> dict[int, Any]:
+        """Start the physics of the ``active`` worlds: chunk by chunk on the worker thread
+        (``pipeline`` > 1), or here. The future of each world's chunk (None: done)."""
+        k = min(self.pipeline, len(active))
+        if k <= 1:
+            if active:
+                self._physics(active)
+            return dict.fromkeys(active)
+        if self._worker is None:
+            self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="hpam-batch")
+        bounds = np.linspace(0, len(active), k + 1).round().astype(int)
+        done: dict[int, Any] = {}
+        for a, b in itertools.pairwise(bounds.tolist()):
+            chunk = active[a:b]
+            fut = self._worker.submit(self._physics, chunk)  # one worker: in order
+            done.update(dict.fromkeys(chunk, fut))
+        return done
+
+    @staticmethod
+    def _wait(done: dict[int, Any]) -> None:
+        """Every chunk finished (errors ignored: the step is being abandoned)."""
+        for fut in set(done.values()) - {None}:
+            try:
+                fut.result()
+            except Exception:  # noqa: BLE001, S110  the first error is the one raised
+                pass
 
     def _reset_env(self, i: int, seed=None, options=None):
         obs, info = self.envs[i].reset(seed=seed, options=options)
@@ -175,24 +228,28 @@ class MuscleVectorEnv(VectorEnv):
             e = self.envs[i]
             cmds[i] = e._command_from(actions[i])  # the env's checks and its ctrl
             self._ctrl[i] = e.data.ctrl
-        if active:
-            self.batch.step(active, nstep=self.frame_skip)
+        done = self._start_physics(active)
         infos: dict[str, Any] = {}
-        for i in range(self.num_envs):
-            if self._autoreset[i]:
-                self._obs[i], info = self._reset_env(i)
-                self._rewards[i] = 0.0
-                self._terminations[i] = self._truncations[i] = False
-            else:
-                e = self.envs[i]
-                self.batch.get_data(i, e.data)
-                (self._obs[i], self._rewards[i], self._terminations[i], self._truncations[i],
-                 info) = e._after_physics(cmds[i])
-                self._elapsed[i] += 1
-                if self.max_episode_steps is not None and \
-                        self._elapsed[i] >= self.max_episode_steps:
-                    self._truncations[i] = True
-            infos = self._add_info(infos, info, i)
+        try:
+            for i in range(self.num_envs):
+                if self._autoreset[i]:
+                    self._obs[i], info = self._reset_env(i)
+                    self._rewards[i] = 0.0
+                    self._terminations[i] = self._truncations[i] = False
+                else:
+                    fut = done[i]
+                    if fut is not None:
+                        fut.result()  # world i stepped and copied into its env
+                    e = self.envs[i]
+                    (self._obs[i], self._rewards[i], self._terminations[i],
+                     self._truncations[i], info) = e._after_physics(cmds[i])
+                    self._elapsed[i] += 1
+                    if self.max_episode_steps is not None and \
+                            self._elapsed[i] >= self.max_episode_steps:
+                        self._truncations[i] = True
+                infos = self._add_info(infos, info, i)
+        finally:
+            self._wait(done)  # no chunk left running into the next call
         if resets:
             self._load(resets)
         self._autoreset = np.logical_or(self._terminations, self._truncations)
@@ -206,6 +263,9 @@ class MuscleVectorEnv(VectorEnv):
         return tuple(e.render() for e in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        if self._worker is not None:
+            self._worker.shutdown(wait=True)
+            self._worker = None
         for e in self.envs:
             e.close()
 

@@ -47,6 +47,26 @@ def test_native_vector_env_is_a_loop_over_single_envs(env_id, threads):
     ref.close()
 
 
+@pytest.mark.parametrize("env_id", ["hpam/Worm-v0", "hpam/Arm-v2"])
+def test_pipelined_physics_is_the_same_loop(env_id):
+    """Worlds stepped in chunks on the worker thread while the env code of the previous chunk
+    runs (pipeline 2 and 3 of 3 envs; one a chunk of its own): the same outputs bit for bit,
+    through autoresets."""
+    kw = {**KW, "n_segments": 2}
+    ref = SyncVectorEnv([lambda: gymnasium.make(env_id, **kw) for _ in range(3)])
+    for k in (2, 3):
+        vec = gymnasium.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point",
+                                 num_threads=2, pipeline=k, **kw)
+        assert vec.pipeline == k
+        assert _compare(vec, ref, 7) == 3
+        assert vec._worker is not None  # the chunks ran on the worker
+        vec.close()
+        assert vec._worker is None
+    ref.close()
+    with pytest.raises(ValueError, match="pipeline"):
+        WormVectorEnv(2, n_segments=2, pipeline=0)
+
+
 def test_the_registered_time_limit_applies():
     """Without max_episode_steps, make_vec's native env truncates at the registered count (as
     gymnasium.make's TimeLimit does), not earlier, not never."""
