@@ -5,9 +5,9 @@ and the design maps, with three engines behind it.
 - ``"process"``: a local ``ProcessPoolExecutor`` (:func:`hpam_core.infra.pool.worker_pool`: its
   workers ignore Ctrl-C and die with their parent).
 - ``"dask"``: ``dask.distributed`` (the optional extra, ``pip install '.[dask]'``): a
-  ``LocalCluster`` of single-threaded worker processes on this machine (started with Ctrl-C
-  ignored, which they inherit, so Ctrl-C stops this process alone and it shuts the cluster down;
-  Dask's nannies end them when this process dies), or a running cluster
+  ``LocalCluster`` of single-threaded worker processes on this machine (spawned with Ctrl-C
+  ignored, which they inherit, so Ctrl-C stops this process alone and it shuts the cluster down,
+  during the cluster's start too; Dask's nannies end them when this process dies), or a running cluster
   given by its scheduler address (``tcp://host:8786``). Tasks go through the client's
   ``concurrent.futures`` adapter (``Client.get_executor``), so callers see a plain Executor.
 - ``"auto"`` (default): Dask only when a scheduler address is given (a cluster beyond this
@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import multiprocessing
 import os
 import signal
 import threading
@@ -108,21 +109,38 @@ def resolve_engine(engine: str = "auto", scheduler: str | None = None,
 
 
 @contextlib.contextmanager
-def _children_ignore_sigint() -> Iterator[None]:
-    """Processes started inside inherit SIGINT ignored (an ignored signal stays ignored across
-    fork and exec, and Python installs no KeyboardInterrupt handler for it). A terminal's Ctrl-C
-    goes to the whole process group: without this every Dask nanny and worker prints its own
-    KeyboardInterrupt traceback (about 60 lines for 2 workers) before the one-line message. This
-    process ignores Ctrl-C only while the cluster starts (signals are set from the main thread
-    only; elsewhere nothing changes)."""
-    if threading.current_thread() is not threading.main_thread():
+def _workers_born_ignoring_sigint() -> Iterator[None]:
+    """Dask worker processes started inside are born with SIGINT ignored; this process keeps
+    its own Ctrl-C all along (a KeyboardInterrupt wherever it lands, the cluster's start too).
+
+    A terminal's Ctrl-C goes to the whole process group: without this every Dask worker prints
+    its own KeyboardInterrupt traceback (about 60 lines for 2 workers) before the one-line
+    message. An ignored signal stays ignored across fork and exec, but a signal's disposition is
+    the whole process's: until issue 25 this process ignored SIGINT for the 2-5 s of the
+    cluster's start, and a Ctrl-C meanwhile was lost (the build went on). Now the workers come
+    from multiprocessing's fork server (Dask's ``multiprocessing-method: forkserver``, set here
+    for the cluster's life), which this process starts with SIGINT ignored for the few
+    milliseconds of its spawn: the server ignores Ctrl-C and the workers it forks inherit that.
+    Signals are set from the main thread only; elsewhere, or without a fork server (Windows),
+    the workers are spawned as Dask does by default (and print their tracebacks on a Ctrl-C)."""
+    import dask
+
+    if (threading.current_thread() is not threading.main_thread()
+            or "forkserver" not in multiprocessing.get_all_start_methods()):
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
+    from multiprocessing import forkserver
+
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context()  # Dask's fork server preloads (distributed and its dependencies)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            forkserver.ensure_running()  # inherits SIGINT ignored (a running one is kept)
+        finally:
+            signal.signal(signal.SIGINT, previous)
         yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def _quiet_workers(client) -> None:
@@ -186,12 +204,16 @@ def open_executor(
                 # then logged an ERROR with its traceback (about 60 lines) under the one-line
                 # message. Task errors still reach the caller through the futures.
                 security = _local_security()  # TLS: nobody else on the host gets in (docstring)
-                with _children_ignore_sigint():
-                    cluster = LocalCluster(
-                        n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                        dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
-                        security=security, protocol="tls://")
-                stack.enter_context(cluster)
+                stack.enter_context(_workers_born_ignoring_sigint())
+                # the scheduler first, then the workers: a Ctrl-C while they start finds the
+                # cluster on the stack, which closes it (out of a half-run constructor it was
+                # closed at exit with tracebacks, by Dask's atexit hook)
+                cluster = stack.enter_context(LocalCluster(
+                    n_workers=0, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL,
+                    security=security, protocol="tls://"))
+                cluster.scale(n)
+                cluster.wait_for_workers(n)
                 client = stack.enter_context(Client(cluster))
                 _quiet_workers(client)
             ex = client.get_executor(pure=False)

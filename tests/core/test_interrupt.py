@@ -137,6 +137,48 @@ def test_ctrl_c_of_a_dask_map_build_is_one_line(tmp_path):
     assert list(work.iterdir()) == []
 
 
+def cmdline(pid: int) -> str:
+    try:
+        return (Path("/proc") / str(pid) / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
+def test_ctrl_c_while_the_dask_cluster_starts_is_one_line(tmp_path):
+    """The LocalCluster's 2-5 s start ignored Ctrl-C in this process (so that the workers it
+    spawned inherited SIGINT ignored): a Ctrl-C then was lost and the build went on. Ready: two
+    processes of the group besides the parent and multiprocessing's resource tracker (the
+    workers, or the fork server and a first worker) and no design solved yet; the Ctrl-C must
+    end the build at once with the one line, nothing solved, nothing left."""
+    pytest.importorskip("distributed")
+    argv = ["-m", "hpam_core", "map", "build", "--engine", "dask", "--workers", "2",
+            "--no-progress", "--h-over-r", "1:5:20", "--alpha-deg", "0:150:20", "--out",
+            "m.parquet"]
+    env = {**os.environ, "HPAM_CACHE_DIR": str(tmp_path / "cache")}
+    work = tmp_path / "work"
+    work.mkdir()
+    maps = tmp_path / "cache" / "maps"
+
+    def starting(p) -> bool:
+        others = [m for m in live_members(p.pid)
+                  if m != p.pid and "resource_tracker" not in cmdline(m)]
+        return len(others) >= 2 and not any(maps.glob("*/*.json"))
+
+    p = start_build(work, argv, env, ready=starting)
+    os.killpg(p.pid, signal.SIGINT)
+    try:
+        _, err = p.communicate(timeout=60)
+    except subprocess.TimeoutExpired:  # the Ctrl-C was lost: the build went on
+        os.killpg(p.pid, signal.SIGKILL)
+        p.communicate()
+        raise AssertionError("Ctrl-C during the cluster's start was lost") from None
+    assert p.returncode == 130, err[-2000:]
+    assert err.strip() == "hpam map build: interrupted"
+    assert not any(maps.glob("*/*.json"))  # it landed during the start: nothing solved
+    assert wait_until_gone(p.pid, 10.0) == []
+    assert list(work.iterdir()) == []
+
+
 def test_dask_workers_log_nothing_below_critical():
     """The cause of the lines above, checked without a race: a LocalCluster worker that misses
     its heartbeat while the scheduler shuts down logs it at ERROR, so the workers' ``distributed``
@@ -148,7 +190,14 @@ def test_dask_workers_log_nothing_below_critical():
 
     with open_executor("dask", workers=1) as ex:
         levels = ex.client.run(lambda: logging.getLogger("distributed").getEffectiveLevel())
+        pids = list(ex.client.run(os.getpid).values())
+        # the workers ignore Ctrl-C (SigIgn bit of SIGINT), this process does not
+        ignored = [int(next(line for line in Path(f"/proc/{pid}/status").read_text().splitlines()
+                            if line.startswith("SigIgn:")).split()[1], 16) >> (signal.SIGINT - 1) & 1
+                   for pid in pids]
+        assert signal.getsignal(signal.SIGINT) is not signal.SIG_IGN
     assert list(levels.values()) and min(levels.values()) >= logging.CRITICAL
+    assert ignored == [1]
 
 
 def test_terminate_stops_the_pool_by_the_pids_its_workers_report():
