@@ -60,6 +60,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
                          "hpam_robot.learning.evaluation.variants)")
     ap.add_argument("--variant-seeds", type=int, default=3,
                     help="held-out seeds per variant (the first of --seeds)")
+    ap.add_argument("--stem", default="policy",
+                    help="the policy's files RUN/STEM.npz and .vecnormalize.json; a checkpoint: "
+                         "checkpoints/policy_<env steps> (its budget: those env steps and the "
+                         "training's wall time then, from curve.csv)")
     ap.add_argument("--no-policy", action="store_true", help="baselines only")
     ap.add_argument("--no-baselines", action="store_true", help="the run's policy only")
     ap.add_argument("--cem-budget-steps", type=int, default=16_000,
@@ -113,6 +117,24 @@ def _cem_candidate(spec, args, out: Path, log):
         runs.write_json(path, {**cached, "cem": hit})
     g = TravellingWave(**hit["gait"])
     return g, hit
+
+
+def _checkpoint_budget(run: Path, stem: str):
+    """(env steps, wall s) of a checkpoint ``checkpoints/policy_<env steps>``: the steps from
+    its name, the wall time of the training's last episode that ended by then (curve.csv);
+    None where unknown."""
+    import csv
+    import re
+
+    m = re.search(r"_(\d+)$", Path(stem).name)
+    steps = int(m.group(1)) if m else None
+    wall = None
+    curve = run / "curve.csv"
+    if steps is not None and curve.is_file():
+        with curve.open() as f:
+            rows = [r for r in csv.DictReader(f) if int(float(r["env_steps"])) <= steps]
+        wall = float(rows[-1]["wall_s"]) if rows else None
+    return steps, wall
 
 
 def _registered_steps(env_id: str) -> int:
@@ -204,7 +226,9 @@ def run(args: argparse.Namespace) -> int:
     else:
         from hpam_robot.learning.evaluation import DEFAULT_RANDOMIZE
         spec = EvalSpec(args.env, randomize=DEFAULT_RANDOMIZE.get(args.env))
-    out = check_dir_target(args.out or args.run / "evaluation", "evaluation directory")
+    default_out = None if args.run is None else args.run / (
+        "evaluation" if args.stem == "policy" else f"evaluation-{Path(args.stem).name}")
+    out = check_dir_target(args.out or default_out, "evaluation directory")
     out.mkdir(parents=True, exist_ok=True)
     kind = spec.kind
     run_seeds = (cfg.get("seeds") or {}).get("eval") or []
@@ -214,7 +238,7 @@ def run(args: argparse.Namespace) -> int:
     candidates = []
     if not args.no_policy:
         try:
-            policy = load_run_policy(args.run)
+            policy = load_run_policy(args.run, args.stem)
         except ValueError as e:
             print(f"eval: {e}", file=sys.stderr)
             return 2
@@ -229,8 +253,13 @@ def run(args: argparse.Namespace) -> int:
         algo = cfg.get("algo", "policy")
         note = (f"{algo}, {timing['env_steps']} env steps, {timing['wall_s'] / 60:.0f} min"
                 if timing else algo)
-        candidates.append(Candidate(f"{algo} ({args.run.name})", policy.act,
-                                    timing.get("env_steps"), note))
+        name, budget = f"{algo} ({args.run.name})", timing.get("env_steps")
+        if args.stem != "policy":
+            budget, wall_s = _checkpoint_budget(args.run, args.stem)
+            name = f"{algo} ({args.run.name}, {Path(args.stem).name})"
+            note = (f"{algo} checkpoint, {budget} env steps" if budget is not None else
+                    f"{algo} checkpoint") + (f", {wall_s / 60:.1f} min" if wall_s else "")
+        candidates.append(Candidate(name, policy.act, budget, note))
     cem_info = None
     if kind == "worm" and not args.no_baselines:
         probe = make(spec.env_id, **spec.env_kwargs).unwrapped  # the run's env (v0 too)

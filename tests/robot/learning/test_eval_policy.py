@@ -260,3 +260,32 @@ def test_variants_change_one_part_each():
     assert set(by) == {"default", *(v[0] for v in arm)}
     assert sum(r["condition"] == "valve C x 2" for r in recs) == 1  # variant_seeds
     assert by["valve C x 0.5"]["air_nl"] < by["default"]["air_nl"] < by["valve C x 2"]["air_nl"]
+
+
+def test_hpam_eval_of_a_checkpoint(tmp_path):
+    """--stem checkpoints/policy_<steps>: that policy, its budget the checkpoint's env steps and
+    the wall time of the training's last episode by then (curve.csv), its own output dir."""
+    from hpam_core.cli import main
+
+    run, pol = _run_dir(tmp_path)
+    (run / "checkpoints").mkdir()
+    other = MLPPolicy(tuple(-w for w in pol.weights), pol.biases, pol.activation, pol.output,
+                      pol.action_low, pol.action_high, pol.normalization)
+    save_policy_npz(run / "checkpoints" / "policy_60.npz", other)
+    save_normalization(run / "checkpoints" / "policy_60.vecnormalize.json", pol.normalization)
+    (run / "curve.csv").write_text("env_steps,wall_s,env_time_s,return,length\n"
+                                   "40,30.0,20.0,1.0,8\n56,90.0,60.0,1.0,8\n64,120.0,80.0,1.0,8\n")
+    assert main(["eval", str(run), "--seeds", "1", "--no-randomized", "--no-baselines",
+                 "--stem", "checkpoints/policy_60"]) == 0
+    rows = _read(run / "evaluation-policy_60" / "table.csv")
+    assert [(r["policy"], r["budget_env_steps"]) for r in rows] == [
+        ("stub (stub-run, policy_60)", "60")]
+    assert "stub checkpoint, 60 env steps, 1.5 min" in rows[0]["budget_note"]
+    env = ClockObservation(gym.make("hpam/Worm-v0", n_segments=N, max_episode_steps=STEPS),
+                           (1.0,))
+    want = episode_metrics(env, other.act, 5)
+    env.close()
+    assert float(rows[0]["return_mean"]) == want["return"]
+    assert want["return"] != episode_metrics(
+        ClockObservation(gym.make("hpam/Worm-v0", n_segments=N, max_episode_steps=STEPS),
+                         (1.0,)), pol.act, 5)["return"]
