@@ -23,7 +23,7 @@ import time
 
 import numpy as np
 
-from hpam_core import paper_design, preset, solve, sweep
+from hpam_core import max_contraction, paper_design, preset, solve, sweep
 from hpam_core.model import reference
 from hpam_core.solver.accurate import richardson
 
@@ -112,20 +112,25 @@ def speed():
     print("\n== speed: max-contraction solve, Table 1 alpha = 60, N = 30 (medians, same run)")
     d = preset("table1-a60")
     tn, rn = timed(lambda: solve(d, 50.0), 31)
+    # the public maximum contraction: the free-height solve plus its branch check (the fixed
+    # height at half the stroke, hpam_core.continuation.branch._pulls_below)
+    tm, rm = timed(lambda: max_contraction(d, 50.0), 31)
     ts, rs = timed(lambda: solve(d, 50.0, method="slsqp"), 3)
     tx, rx = timed(lambda: solve(d, 50.0, method="slsqp", options={"jac": "exact"}), 7)
     ref = solve(d, 50.0, options={"tol": 1e-12})
-    print(f"{'method':>22} {'median ms':>10} {'|eps - ref|':>12} {'nfev':>6} {'success':>8} {'vs newton':>10}")
+    print(f"{'method':>26} {'median ms':>10} {'|eps - ref|':>12} {'nfev':>6} {'success':>8} "
+          f"{'slsqp / this':>12}")
     for name, t, r in (
-        ("newton", tn, rn),
+        ("newton (solve)", tn, rn),
+        ("max_contraction (checked)", tm, rm),
         ("slsqp (paper: FD jac)", ts, rs),
         ("slsqp (exact jac)", tx, rx),
     ):
         print(
-            f"{name:>22} {1e3 * t:>10.2f} {abs(r.eps - ref.eps):>12.1e} {r.nfev:>6} "
-            f"{r.success!s:>8} {t / tn:>9.0f}x"
+            f"{name:>26} {1e3 * t:>10.2f} {abs(r.eps - ref.eps):>12.1e} {r.nfev:>6} "
+            f"{r.success!s:>8} {ts / t:>11.0f}x"
         )
-    print("(targets: newton <= 5 ms; >= 50x faster than the slsqp baseline)")
+    print("(targets: newton <= 5 ms; >= 50x faster than the slsqp baseline; issue 24: 1 ms)")
 
     print("\n-- over designs and pressures (max contraction; slsqp = the paper's recipe)")
     print(

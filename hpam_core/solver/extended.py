@@ -52,7 +52,7 @@ from ..model.design import MuscleDesign
 from ..model.energy import objective
 from ..model.fiber import FIBER_STRENGTH_MPA, LinearElastic, Superelastic  # noqa: F401 (re-export)
 from .banded import SparseRows, SymBand, band_cholesky, tangent_max_eig_banded
-from .kkt import KKTPoint, certify, hessian_scale, tangent_max_eig
+from .kkt import KKTPoint, certify, hessian_scale, stationarity_floor, tangent_max_eig
 from .options import CERTIFICATE_RHOS, ROUNDOFF_ACCEPT, STALL_RATIO
 from .pattern import kkt_pattern
 from .problem import ChainProblem
@@ -303,6 +303,22 @@ class _Extended:
             J = J.dense()
         return _lsq_multipliers(J, Gx)
 
+    def effective_hessian(self, W, J, lam):
+        """W + J_s^T D_s^-1 J_s: the Hessian of g + E_s (soft rows s), banded or dense."""
+        D = self.dvec(lam)
+        soft = D > 0
+        if not np.any(soft):
+            return W
+        if self.banded:
+            w = np.where(soft, 1.0 / np.where(soft, D, 1.0), 0.0)
+            return SymBand(W.ab + self.pattern().jtj_band(J.vals, w))
+        return W + J[soft].T @ (J[soft] / D[soft][:, None])
+
+    def stat_floor(self, W, J, lam, x, gscale) -> float:
+        """The round-off floor of the relative stationarity (:func:`.kkt.stationarity_floor`
+        of the effective Hessian)."""
+        return stationarity_floor(self.effective_hessian(W, J, lam), x, gscale)
+
     def violators(self, P) -> list[int]:
         rad = np.hypot(P[1:-1, 0], P[1:-1, 1])
         held = set(self.wall)
@@ -322,12 +338,18 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
     def merit(r1, r2):
         return float(np.sum((r1 / gs) ** 2) + np.sum((r2 / L) ** 2))
 
-    def at_roundoff(G, r1, r2):
-        # within ROUNDOFF_ACCEPT of the tolerances (stationarity relative to the gradient
-        # here, as the result is judged)
+    def at_roundoff(x, G, J, W, lam, r1, r2):
+        # within ROUNDOFF_ACCEPT of the tolerances, or at the stationarity one ulp of the
+        # coordinates moves (stiff links: kkt.stationarity_floor of W + J_s^T D^-1 J_s; at
+        # 5e-6 kPa the gradient is ~1e-6 N against link stiffnesses of ~1e4 N/mm); relative
+        # to the gradient here, as the result is judged
+        if np.max(np.abs(r2), initial=0.0) > ROUNDOFF_ACCEPT * ctol * L:
+            return False
         gx = max(float(np.max(np.abs(G[ep.prob.cols]))), 1e-300)
-        return (np.max(np.abs(r1)) <= ROUNDOFF_ACCEPT * tol * gx
-                and np.max(np.abs(r2), initial=0.0) <= ROUNDOFF_ACCEPT * ctol * L)
+        r1m = float(np.max(np.abs(r1)))
+        if r1m <= ROUNDOFF_ACCEPT * tol * gx:
+            return True
+        return W is not None and r1m <= ep.stat_floor(W, J, lam, x, gx) * gx
 
     nit = 0
     last_full = None  # max |r1| before the previous step, when that step was whole
@@ -339,7 +361,7 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
         r1max = float(np.max(np.abs(r1)))
         if r1max <= tol * gs and np.max(np.abs(r2), initial=0.0) <= ctol * L:
             return x, lam, Status.CONVERGED, nit
-        floor = at_roundoff(G, r1, r2)
+        floor = at_roundoff(x, G, J, W, lam, r1, r2)
         stuck = stuck + 1 if floor else 0
         if floor and ((last_full is not None and r1max > STALL_RATIO * last_full)
                       or stuck > EXT_ROUNDOFF_ITERS):
@@ -365,7 +387,7 @@ def _newton(ep: _Extended, x, lam, tol, ctol, gs):
             # are within ROUNDOFF_ACCEPT of the tolerances (as the Newton method of .newton;
             # at 5.6e-4 kPa, h/r 0.65, alpha 68.6, t 7.3, N 48, elastic fibers, the iteration
             # stopped at stationarity 2e-8 and a sweep point failed)
-            if at_roundoff(G, r1, r2):
+            if floor:
                 return x, lam, Status.CONVERGED, nit
             return x, lam, Status.LINE_SEARCH_FAILED, nit
         last_full = r1max if alpha == 1.0 and floor else None
@@ -435,7 +457,8 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
             pt = KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f - e_s, W=W,
                           J=J, certified=False)
             return pt, Status.NON_FINITE, total, tuple(ep.wall), e_s
-        pt = _certify_banded(ep, P, G, lam, stat, cres, f - e_s, W, J, soft, D, eig)
+        pt = _certify_banded(ep, P, G, lam, stat, cres, f - e_s, W, J, soft, D, eig,
+                             stationarity_floor_of=(x, gsx))
         return pt, status, total, tuple(ep.wall), e_s
     if np.any(soft):
         Wp = W + J[soft].T @ (J[soft] / D[soft][:, None])
@@ -449,12 +472,13 @@ def solve_extended(prob: ChainProblem, P0: np.ndarray, ext: Extensions, tol: flo
         certified = sla.eigvalsh(Wp)[0] > 0 if np.all(np.isfinite(Wp)) else False
     tmax = tangent_max_eig(Wp, Jh) if eig else None
     pt = KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f - e_s, W=Wp, J=Jh,
-                  certified=bool(certified), tangent_max_eig=tmax)
+                  certified=bool(certified), tangent_max_eig=tmax,
+                  stat_floor=stationarity_floor(Wp, x, gsx) if np.all(np.isfinite(Wp)) else 0.0)
     return pt, status, total, tuple(ep.wall), e_s
 
 
 def _certify_banded(ep: _Extended, P, G, lam, stat, cres, f, W: SymBand, J: SparseRows,
-                    soft, D, eig: bool) -> KKTPoint:
+                    soft, D, eig: bool, stationarity_floor_of=None) -> KKTPoint:
     """The KKTPoint of the banded iteration: W + J_s^T D_s^-1 J_s (the Hessian of g + E_s) in
     the band, certified on null(J_h) by band Cholesky factors of it + rho J_h^T J_h, and with
     ``eig`` the tangent eigenvalue (Lanczos on banded solves, the dense form if that fails)."""
@@ -483,8 +507,11 @@ def _certify_banded(ep: _Extended, P, G, lam, stat, cres, f, W: SymBand, J: Spar
                                           cdiag=soft.astype(float))
         if tmax is None:
             tmax = tangent_max_eig(Wb, Jh)
+    floor = 0.0
+    if stationarity_floor_of is not None and np.all(np.isfinite(Wp)):
+        floor = stationarity_floor(Wb, *stationarity_floor_of)  # (x, gradient scale)
     return KKTPoint(P=P, G=G, lam=lam, stat=stat, cres=cres, f=f, W=Wb, J=Jh,
-                    certified=bool(certified), tangent_max_eig=tmax)
+                    certified=bool(certified), tangent_max_eig=tmax, stat_floor=floor)
 
 
 def extension_fields(spec, prob: ChainProblem, pt: KKTPoint, ext: Extensions,

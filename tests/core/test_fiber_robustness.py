@@ -65,3 +65,24 @@ def test_the_walk_from_rest_does_not_continue_across_a_jump(law):
     assert r.success and r.status == Status.CONVERGED
     assert 3.5e-4 < r.eps < 4.5e-4
     assert r.f > relaxed_objective(spec, 0.5268)
+
+
+def test_elastic_fibers_at_the_roundoff_floor_of_stiff_links():
+    # h/r 2.2, alpha 21.9, t 8.2, 5.4e-6 kPa, N 15: the gradient (~1e-6 N) is below what the
+    # links' stiffness (~1e4 N/mm) resolves in one ulp of the coordinates; the solve at eps 0
+    # from the relaxed shape stopped at its floor (line search failed), the walk fell back to
+    # a cold probe on another branch (F = 36 N, f 0.97 N mm below the relaxed state's) and
+    # raised 'branch from rest not found'. At the floor (kkt.stationarity_floor of the Hessian
+    # with the links' stiffness) it converges: F(0) < 0, no contraction
+    spec = ModelSpec(_design(2.2104, 21.885, 8.2163, 15, False), LinearElastic())
+    p = 5.43e-06
+    from hpam_core import solve
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rest = solve(spec, p, eps=0.0, x0=spec.design.relaxed_joints())
+        r = max_contraction(spec, p)
+    assert rest.success and rest.stationarity <= max(1e-6, rest.stationarity_floor)
+    assert rest.stationarity_floor > 1e-6  # the floor decided it
+    assert abs(rest.f - relaxed_objective(spec, p)) < 1e-9
+    assert r.status == Status.NO_CONTRACTION
