@@ -165,7 +165,8 @@ def _reach_records(spec, seeds, levels: int) -> list:
         err = 1000.0 * ctl.reach(t).error_m
         rec = {k: float("nan") for k in ("return", "advance_mm", "speed_mm_s", "glide_mm",
                                          "air_nl", "air_nl_per_m", "energy_j",
-                                         "cost_of_transport")}
+                                         "cost_of_transport", "command_hz",
+                                         "command_kpa_mean")}
         rec.update(seed=int(s), steps=0, duration_s=float("nan"), failure="",
                    final_error_mm=err, success=float(err < SUCCESS_MM), condition="default",
                    policy="ReachController", budget_env_steps=None,
@@ -294,7 +295,7 @@ def run(args: argparse.Namespace) -> int:
     text = runs.write_markdown_table(out / "table.md", cols, cells, title=title)
     runs.write_csv(out / "table.csv", list(rows[0]), [[r[k] for k in rows[0]] for r in rows])
     runs.write_csv(out / "episodes.csv", list(records[0]),
-                   [[r[k] for k in records[0]] for r in records])
+                   [[r.get(k, float("nan")) for k in records[0]] for r in records])
     runs.write_json(out / "evaluation.json", {"spec": spec.to_dict(), "seeds": seeds,
                                               "args": {k: str(v) for k, v in vars(args).items()
                                                        if k != "func"},

@@ -289,3 +289,28 @@ def test_hpam_eval_of_a_checkpoint(tmp_path):
     assert want["return"] != episode_metrics(
         ClockObservation(gym.make("hpam/Worm-v0", n_segments=N, max_episode_steps=STEPS),
                          (1.0,)), pol.act, 5)["return"]
+
+
+def test_hpam_eval_of_an_arm_run_beside_the_reach_controller(tmp_path):
+    """An arm run's table has the policy's and the ReachController's rows (episodes.csv holds
+    both, the controller's gait columns empty)."""
+    from hpam_core.cli import main
+
+    rng = np.random.default_rng(1)
+    d, m = 16 * 1 + 9, 3  # Arm-v2 with one segment: 25 observations, 3 muscles
+    pol = MLPPolicy((rng.standard_normal((8, d)), rng.standard_normal((m, 8))),
+                    (np.zeros(8), np.zeros(m)), "tanh", "tanh", -np.ones(m), np.ones(m))
+    run = tmp_path / "arm-run"
+    run.mkdir()
+    save_policy_npz(run / "policy.npz", pol)
+    (run / "config.json").write_text(json.dumps({
+        "algo": "stub", "evaluation": {"env_id": "hpam/Arm-v2", "env_kwargs": {"n_segments": 1},
+                                       "max_episode_steps": 2}}))
+    assert main(["eval", str(run), "--seeds", "2", "--no-randomized", "--reach-levels",
+                 "2"]) == 0
+    rows = {r["policy"]: r for r in _read(run / "evaluation" / "table.csv")}
+    assert set(rows) == {"stub (arm-run)", "ReachController"}
+    assert 0.0 <= float(rows["ReachController"]["success"]) <= 1.0
+    eps = _read(run / "evaluation" / "episodes.csv")
+    assert sorted(e["policy"] for e in eps) == ["ReachController"] * 2 + ["stub (arm-run)"] * 2
+    assert all(e["command_hz"] == "nan" for e in eps)
