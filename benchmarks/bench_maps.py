@@ -7,9 +7,13 @@ Run: .venv/bin/python benchmarks/bench_maps.py [--n 240] [--n-large 10000] [--sk
 of ``auto`` (the default), serial, the process pool and a Dask LocalCluster (2 workers each) at
 each size, every engine on the same designs; a cheap design (N = 4 joints, one pressure, one
 contraction: ~0.04 s a design) so that 10,000 designs fit. Each build opens its own executor, as
-``hpam map build`` does; ``--repeat`` interleaved runs per size, best counts; ``--engines``
-skips some (e.g. Dask at 10,000). The column ``auto / serial`` must be >= 1 (within the
-machine's noise) at every size. Other helpers' work shares the 2 cores: the load is printed.
+``hpam map build`` does, and starts cold (hpam_core's memo caches cleared, as in a fresh
+process); ``--repeat`` runs per size (``--big-repeat`` at 10,000), the median counts; auto and
+serial run one after the other in each repeat, in alternating order, and ``auto / serial`` is
+the median of those pairs' ratios (a ratio under the same load, the figure to read on a loaded
+machine); ``--engines`` skips some (e.g. Dask at 10,000). ``auto / serial`` must be >= 1
+(within the machine's noise) at every size. The pool's start and stop is measured first (what
+``POOL_START_S`` stands for). Other work shares the cores: the load is printed.
 
 Designs: a Latin-hypercube sample over h/r in [1, 5], alpha in [0, 150] deg, t in [0, 1.5] mm,
 fiber count in [20, 100], fiber diameter in [0.05, 0.1] mm and r in [10, 30] mm (the Table 1
@@ -77,40 +81,93 @@ def cpu_now(ex) -> tuple[float, float]:
 TABLE_ENGINES = ("auto", "serial", "process", "dask")
 
 
+def clear_solver_caches() -> int:
+    """Empty hpam_core's in-process memo caches (functools.lru_cache): every build then starts
+    cold, as a fresh ``hpam map build`` does. Without this the engine run first at a size paid
+    for the caches the in-process engines after it used (on main the table ran auto first or
+    after Dask's teardown in most repeats: auto / serial read 0.87-0.90 for the same work)."""
+    import functools
+    import gc
+
+    n = 0
+    for obj in gc.get_objects():
+        if (isinstance(obj, functools._lru_cache_wrapper)
+                and getattr(obj, "__module__", "").startswith("hpam_core")):
+            obj.cache_clear()
+            n += 1
+    return n
+
+
+def pool_start_s(workers: int, repeat: int = 5) -> float:
+    """Median wall time (s) of opening a pool of ``workers``, one trivial task per worker back,
+    closing it: the cost hpam_core.maps.run.POOL_START_S stands for."""
+    import statistics
+
+    from hpam_core.infra.pool import worker_pool
+
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        with worker_pool(workers) as ex:
+            [f.result() for f in [ex.submit(os.getpid) for _ in range(2 * workers)]]
+        ts.append(time.perf_counter() - t0)
+    return statistics.median(ts)
+
+
 def engine_table(sizes: list[int], engines: list[str], repeat: int, workers: int = 2,
-                 big_engines: list[str] | None = None) -> None:
+                 big_engines: list[str] | None = None, n_joints: int = 4,
+                 big_repeat: int = 1) -> None:
     """designs/s of each engine at each size (see the module docstring)."""
+    import statistics
+
     spec = MapSpec(p_kpa=(50.0,), eps=(0.05,))
-    base = preset("table1-a60").with_(n_joints=4)
+    base = preset("table1-a60").with_(n_joints=n_joints)
     print(f"engine table: N = {base.n_joints}, p = {list(spec.p_kpa)} kPa, eps = "
-          f"{list(spec.eps)}, {workers} workers, best of {repeat}; load {load()}")
+          f"{list(spec.eps)}, {workers} workers, every build cold (caches cleared); "
+          f"load {load()}")
+    print(f"pool start s (open, {workers} workers' first results, close; median of 5): "
+          f"{pool_start_s(workers):.3f} (hpam_core.maps.run.POOL_START_S = "
+          f"{__import__('hpam_core.maps.run', fromlist=['x']).POOL_START_S})")
     ranges = {"h_over_r": (1.0, 5.0), "alpha_deg": (0.0, 150.0)}
-    # this process's one-time costs (BLAS pinning, first solves) before any clock starts
+    # this process's one-time costs (BLAS pinning, imports, first solves) before any clock
     build_map(sample(base, ranges, 2, seed=12345), spec, engine="serial", cache_dir=False)
     rows = []
     for n in sizes:
         designs = sample(base, ranges, n, seed=n)
         use = engines if big_engines is None or n < 10000 else big_engines
-        best, used, ref = {}, {}, None
-        for r in range(repeat if n < 10000 else 1):
-            # the order turns each repeat: the in-process engines share caches (a design solved
-            # by one is cheaper for the next in this process)
-            for eng in use[r % len(use):] + use[:r % len(use)]:
+        times: dict[str, list[float]] = {}
+        used, ref, pairs = {}, None, []
+        for r in range(repeat if n < 10000 else big_repeat):
+            # auto and serial adjacent, their order alternating (the ratio of each pair is
+            # taken under the same load), then the other engines
+            pair = [e for e in ("auto", "serial") if e in use]
+            order = (pair if r % 2 == 0 else pair[::-1]) + [e for e in use if e not in pair]
+            t_pair = {}
+            for eng in order:
+                clear_solver_caches()
                 t0 = time.perf_counter()
                 m = build_map(designs, spec, engine=eng, workers=workers, cache_dir=False)
                 dt = time.perf_counter() - t0
-                best[eng] = min(best.get(eng, float("inf")), dt)
+                times.setdefault(eng, []).append(dt)
+                t_pair[eng] = dt
                 used[eng] = f"{m.meta['engine']} x{m.meta['workers']}"
                 ref = m if ref is None else ref
                 assert m.equals(ref), (n, eng)  # every engine, the same map
                 print(f"  {n} designs, {eng}: {dt:.2f} s ({used[eng]}; load {load()})",
                       flush=True)
-        rate = {e: n / t for e, t in best.items()}
+            if len(t_pair) == 2 and len(pair) == 2:
+                pairs.append(t_pair["serial"] / t_pair["auto"])
+        rate = {e: n / statistics.median(t) for e, t in times.items()}
         rows.append([n] + [rate.get(e, float("nan")) for e in TABLE_ENGINES]
-                    + [rate["auto"] / rate["serial"] if "auto" in rate and "serial" in rate
-                       else float("nan"), used.get("auto", "-")])
+                    + [statistics.median(pairs) if pairs else float("nan"),
+                       min(pairs) if pairs else float("nan"), len(pairs),
+                       used.get("auto", "-")])
     print(format_table(["designs"] + [f"{e} des/s" for e in TABLE_ENGINES]
-                       + ["auto / serial", "auto ran"], rows))
+                       + ["auto / serial (median of pairs)", "worst pair", "pairs",
+                          "auto ran"], rows))
+    print("des/s: designs / median wall s of the engine's builds (each opens its own executor, "
+          "as hpam map build does); auto / serial: serial s / auto s of the two run one after "
+          "the other under the same load")
     print(f"load average after: {load()}")
 
 
@@ -123,6 +180,9 @@ def main() -> int:
                     help="engines of --engine-table")
     ap.add_argument("--big-engines", default=None,
                     help="engines at 10,000 designs and more (default: --engines)")
+    ap.add_argument("--n-joints", type=int, default=4, help="N of --engine-table's designs")
+    ap.add_argument("--big-repeat", type=int, default=1,
+                    help="--engine-table runs per engine at 10,000 designs and more")
     ap.add_argument("--n", type=int, default=240, help="designs per engine")
     ap.add_argument("--n-large", type=int, default=10000, help="designs of the large map")
     ap.add_argument("--skip-large", action="store_true", help="skip the large map")
@@ -133,7 +193,8 @@ def main() -> int:
     if args.engine_table:
         engine_table([int(x) for x in args.sizes.split(",")], args.engines.split(","),
                      args.repeat, big_engines=args.big_engines.split(",")
-                     if args.big_engines else None)
+                     if args.big_engines else None, n_joints=args.n_joints,
+                     big_repeat=args.big_repeat)
         return 0
 
     spec = MapSpec()

@@ -6,19 +6,21 @@ batch is written to the cache at once. A map killed midway (Ctrl-C, a lost machi
 therefore loses at most the batches in flight, and the next run reuses everything written.
 
 ``engine="auto"`` (no executor, no scheduler) starts in this process: designs are solved here for
-up to ``AUTO_PROBE_S`` seconds, which times one design; the rest go to a process pool only when
-they are estimated to take longer than ``AUTO_POOL_MIN_S`` here and more than one worker would
-share them on a core of its own (the CPUs not busy by the 1-minute load average, this process
-counted free: on a machine already loaded a pool only adds processes to the queue; measured at
-load 4-6 on 2 cores, 400 designs: pool 42 designs/s against 50 serially), else they are solved
-here too. A small map never pays for worker processes and a
-large one pays their start (0.1-0.2 s) once: ``benchmarks/bench_maps.py`` measures it against
-serial, the pool and Dask from 2 to 10,000 designs.
+up to ``AUTO_PROBE_S`` seconds, which measures what one costs and how many CPUs the machine
+leaves idle meanwhile (``/proc/stat``: this process keeps one busy; elsewhere the 1-minute load
+average, which lags by a minute); the rest go to a process pool of ``k`` workers
+(:func:`choose_engine`: ``k`` at most the CPUs found free, this process's included) only when
+the time a pool saves, the rest's estimated time here x (1 - 1/k), exceeds ``POOL_GAIN_MARGIN``
+x the pool's start and stop (``POOL_START_S``, measured); else they are solved here too. A small
+map never pays for worker processes, a large one pays their start once, and a machine already
+busy keeps the map here (a pool only queues behind the others). ``benchmarks/bench_maps.py
+--engine-table`` measures auto against serial, the pool and Dask from 2 to 10,000 designs.
 """
 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import time
 from collections.abc import Callable, Sequence
@@ -33,10 +35,13 @@ from .store import DesignCache, DesignMap, provenance, rows_to_columns
 IN_FLIGHT_PER_WORKER = 2  # batches queued per worker: keeps workers busy, bounds the loss on a kill
 MAX_AUTO_BATCH = 8  # designs per task when chosen automatically (a task costs ~0.05-0.5 s/design)
 TASKS_PER_WORKER = 16  # automatic batches leave at least this many tasks per worker (balance)
-AUTO_PROBE_S = 1.0  # engine "auto": seconds of designs solved in this process first (timing)
-# engine "auto": a pool only for work estimated above this here (s): its start and stop cost
-# 0.1-0.2 s and on a loaded machine its gain shrinks, so it must have seconds to win back
-AUTO_POOL_MIN_S = 3.0
+AUTO_PROBE_S = 0.5  # engine "auto": seconds of designs solved in this process first (timing)
+# a pool of 2 opened, its workers' first results back, closed: 0.08-0.18 s at load 13 on 2 cores
+# (median 0.12 s of 8; fork start: the workers inherit this process's imports); bench_maps.py
+# --engine-table prints it as "pool start s"
+POOL_START_S = 0.15
+POOL_GAIN_MARGIN = 2.0  # the pool must save this many times its start (the estimate's noise)
+FREE_CPU = 0.5  # a CPU idle for at least this fraction of the probe counts as free
 
 
 def auto_batch(n_todo: int, workers: int) -> int:
@@ -106,15 +111,11 @@ def build_map(
     engine_used, n_workers = "none", 0
     if todo and executor is None and engine == "auto" and scheduler is None:
         n_workers = _check_workers(workers)
-        here, seconds = _probe(todo, spec, cache, records, progress, total)
+        here, seconds, free = _probe(todo, spec, cache, records, progress, total)
         todo = todo[here:]
-        per_design_s = seconds / here
-        n_workers = workers = min(n_workers, len(todo), _free_cpus())
+        engine, n_workers = choose_engine(seconds / here, len(todo), n_workers, free)
+        workers = n_workers
         engine_used = "serial"
-        if n_workers > 1 and per_design_s * len(todo) > AUTO_POOL_MIN_S:
-            engine = "process"
-        else:  # the rest here too, through the serial executor (progress per design)
-            engine, n_workers = "serial", 1
     if todo:
         with contextlib.ExitStack() as stack:
             if executor is None:
@@ -141,15 +142,39 @@ def build_map(
     return DesignMap(columns=rows_to_columns(uniq_records), meta=meta)
 
 
-def _free_cpus() -> int:
-    """CPUs not kept busy by others: the CPU count less the 1-minute load average, this
-    process (solving the probe) not counted; at least 1."""
+def choose_engine(per_design_s: float, n_rest: int, workers: int,
+                  free_cpus: float) -> tuple[str, int]:
+    """``("process", k)`` or ``("serial", 1)`` for ``n_rest`` designs of ``per_design_s`` each
+    (measured here), given ``workers`` at most and ``free_cpus`` (CPUs free for this work, this
+    process's included). A pool of ``k = min(workers, n_rest, floor(free_cpus))`` saves about
+    ``n_rest * per_design_s * (1 - 1/k)`` and costs its start and stop: it is chosen only when
+    the saving exceeds ``POOL_GAIN_MARGIN * POOL_START_S``."""
+    k = max(1, min(int(workers), int(n_rest), math.floor(free_cpus + 1e-9)))
+    if k > 1 and n_rest * per_design_s * (1.0 - 1.0 / k) > POOL_GAIN_MARGIN * POOL_START_S:
+        return "process", k
+    return "serial", 1
+
+
+def _idle_cpu_s() -> float | None:
+    """CPU seconds this machine has been idle, all CPUs summed (``/proc/stat``: idle + iowait
+    ticks); None where there is no /proc/stat."""
+    try:
+        with open("/proc/stat") as f:
+            fields = f.readline().split()
+        return (int(fields[4]) + int(fields[5])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, AttributeError):
+        return None
+
+
+def _free_cpus_by_load() -> float:
+    """CPUs not kept busy by others by the 1-minute load average (this process, solving the
+    probe, not counted; a fallback without /proc/stat: the average lags by a minute)."""
     n = os.cpu_count() or 1
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average on this platform: assume idle
-        return n
-    return max(1, min(n, int(n - max(0.0, load - 1.0) + 0.5)))
+        return float(n)
+    return float(max(1.0, min(n, n - max(0.0, load - 1.0))))
 
 
 def _store(recs, cache, records) -> None:
@@ -159,9 +184,12 @@ def _store(recs, cache, records) -> None:
             cache.put(rec)
 
 
-def _probe(todo, spec, cache, records, progress, total) -> tuple[int, float]:
+def _probe(todo, spec, cache, records, progress, total) -> tuple[int, float, float]:
     """Solve designs of ``todo`` here, one at a time, for up to AUTO_PROBE_S seconds (at least
-    one); returns how many, and the seconds they took."""
+    one); returns how many, the seconds they took, and the CPUs free meanwhile (this process's
+    one, plus those idle for at least FREE_CPU of the time; the load average without
+    /proc/stat)."""
+    idle0 = _idle_cpu_s()
     t0 = time.perf_counter()
     done = total - len(todo)
     n = 0
@@ -170,7 +198,12 @@ def _probe(todo, spec, cache, records, progress, total) -> tuple[int, float]:
         n += 1
         if progress is not None:
             progress(done + n, total)
-    return n, time.perf_counter() - t0
+    seconds = time.perf_counter() - t0
+    idle1 = _idle_cpu_s()
+    if idle0 is None or idle1 is None or seconds <= 0.0:
+        return n, seconds, _free_cpus_by_load()
+    idle = max(0.0, idle1 - idle0) / seconds  # CPUs idle on average during the probe
+    return n, seconds, 1.0 + math.floor(idle + (1.0 - FREE_CPU))
 
 
 def _run(executor, todo, spec, batch, max_in_flight, cache, records, progress, total) -> None:
@@ -195,4 +228,4 @@ def _run(executor, todo, spec, batch, max_in_flight, cache, records, progress, t
             fut.cancel()
 
 
-__all__ = ["build_map", "default_cache_dir"]
+__all__ = ["build_map", "choose_engine", "default_cache_dir"]

@@ -263,22 +263,49 @@ def test_auto_engine_is_serial_or_the_pool_on_one_machine(monkeypatch):
     small = build_map(ds[:2], SPEC, workers=2, cache_dir=False)
     assert small.meta["engine"] == "serial" and small.meta["workers"] == 1
     assert small.equals(build_map(ds[:2], SPEC, engine="serial", cache_dir=False))
-    # the pool when the rest is estimated long: here forced (any estimate exceeds 0 s)
+    # the pool when the rest is estimated long: here forced (any estimate exceeds 0 s), on a
+    # machine whose other CPUs the probe found idle
     monkeypatch.setattr(run, "AUTO_PROBE_S", 0.0)
-    monkeypatch.setattr(run, "AUTO_POOL_MIN_S", 0.0)
-    monkeypatch.setattr(run.os, "getloadavg", lambda: (1.0, 0.0, 0.0))  # idle but for us
+    monkeypatch.setattr(run, "POOL_START_S", 0.0)
+    ncpu = run.os.cpu_count() or 1
+    idle = iter(range(0, 10**9, 10**6))  # every read: another 1e6 s idle, all CPUs free
+    monkeypatch.setattr(run, "_idle_cpu_s", lambda: float(next(idle)))
     seen = []
     long = build_map(ds, SPEC, workers=2, cache_dir=False, progress=lambda d, n: seen.append(d))
-    assert long.meta["engine"] == "serial+process" and long.meta["workers"] == 2
+    assert long.meta["engine"] == "serial+process" and long.meta["workers"] == min(2, ncpu)
     assert long.meta["evaluated"] == len(ds) and long.equals(ref)
     assert seen[:2] == [0, 1] and seen[-1] == len(ds)  # the first design here, then the pool
-    # a machine whose cores are busy already: no pool (it would only queue behind the others)
-    monkeypatch.setattr(run.os, "getloadavg", lambda: (2.0 * (run.os.cpu_count() or 1), 0, 0))
+    # a machine whose cores are busy (nothing idle during the probe): no pool (it would only
+    # queue behind the others)
+    monkeypatch.setattr(run, "_idle_cpu_s", lambda: 5.0)
     busy = build_map(ds, SPEC, workers=2, cache_dir=False)
     assert busy.meta["engine"] == "serial" and busy.equals(ref)
+    # without /proc/stat: the load average
+    monkeypatch.setattr(run, "_idle_cpu_s", lambda: None)
+    monkeypatch.setattr(run.os, "getloadavg", lambda: (2.0 * ncpu, 0, 0))
+    assert build_map(ds, SPEC, workers=2, cache_dir=False).meta["engine"] == "serial"
     monkeypatch.setattr(run.os, "getloadavg", lambda: (1.0, 0.0, 0.0))  # only this process
-    assert run._free_cpus() == (run.os.cpu_count() or 1)
+    assert run._free_cpus_by_load() == ncpu
     assert small.meta["engine"] == "serial"
+
+
+def test_auto_takes_the_pool_when_it_saves_more_than_its_start():
+    """``auto`` kept 400 designs serial though the pool was 2x faster: it wanted more than 3 s
+    of estimated work, and it read free CPUs off the 1-minute load average, which a previous
+    build's workers keep up for a minute. Now the saving x (1 - 1/k) is weighed against the
+    pool's measured start (POOL_START_S) and the free CPUs are measured during the probe."""
+    from hpam_core.maps import run
+
+    per = 0.02  # s a design (N = 4, one pressure, one contraction, this machine)
+    assert run.choose_engine(per, 375, 2, 2.0) == ("process", 2)  # 400 designs less the probe
+    assert run.choose_engine(per, 60, 2, 2.0) == ("process", 2)  # 1.2 s: on main serial
+    assert run.choose_engine(per, 7, 2, 2.0) == ("serial", 1)  # saves 0.07 s < 2 x start
+    assert run.choose_engine(per, 375, 2, 1.4) == ("serial", 1)  # no second CPU free
+    assert run.choose_engine(per, 375, 1, 2.0) == ("serial", 1)  # one worker asked
+    assert run.choose_engine(per, 10_000, 8, 3.0) == ("process", 3)  # as many as are free
+    assert run.choose_engine(per, 2, 8, 8.0) == ("serial", 1)  # 2 designs never pay
+    saving = 60 * per * (1 - 1 / 2)
+    assert saving > run.POOL_GAIN_MARGIN * run.POOL_START_S  # the 60-design case, by the rule
 
 
 def test_a_sampled_map_is_plotted_as_scattered_designs_never_as_failures(monkeypatch, tmp_path):
