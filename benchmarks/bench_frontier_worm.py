@@ -72,7 +72,8 @@ CHOSEN = "2 pads, 12 sides"  # hpam/Worm-v1 (hpam_robot.envs.ENV_KWARGS)
 
 INTEGRATORS = {"euler": mujoco.mjtIntegrator.mjINT_EULER,
                "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
-               "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+               "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+               "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE}
 
 
 @dataclass(frozen=True)
@@ -310,12 +311,16 @@ def v2_run(base: WormConfig, dt: float, valve: dict, gait, dur: float,
            integrator="euler", **changes):
     """One v2 row; a string when the config itself refuses the timestep (ValueError).
     ``integrator``: "euler" (explicit muscles: ``implicit_stiffness`` 0), "istiff" (the implicit
-    stiffness, alpha :data:`ISTIFF_ALPHA` or the base's; implicitfast), "implicitfast", "rk4"
-    (explicit muscles)."""
+    stiffness, alpha :data:`ISTIFF_ALPHA` or the base's; implicitfast), "idisc" (the same under
+    MuJoCo's discrete integrator, whose constraint solve sees the implicit damping),
+    "implicitfast", "rk4" (explicit muscles)."""
     alpha = base.implicit_stiffness or ISTIFF_ALPHA
-    changes = {"implicit_stiffness": alpha if integrator == "istiff" else 0.0, **changes}
-    if integrator == "istiff":
-        integrator = "implicitfast"
+    implicit = integrator in ("istiff", "idisc")
+    integ_cfg = {"istiff": "implicitfast", "idisc": "discrete"}.get(integrator, "")
+    changes = {"implicit_stiffness": alpha if implicit else 0.0, "integrator": integ_cfg,
+               **changes}
+    if implicit:  # idisc: MuJoCo's discrete integrator (constraints solved in its metric)
+        integrator = integ_cfg
     try:
         cfg = base.with_(**valve, **changes, timestep_s=dt)
     except ValueError as e:
@@ -337,7 +342,8 @@ def v2_main(quick: bool) -> None:
     dur = 2.0 if quick else 4.0
     base = v2_config()
     shown = ("timestep_s", "limit_timeconst_s", "n_pads", "wall_contact", "pad_modulus_pa",
-             "cone", "guard_model", "implicit_stiffness", "lid_mass_kg", "muscle_mass_kg",
+             "cone", "guard_model", "implicit_stiffness", "integrator", "lid_mass_kg",
+             "muscle_mass_kg",
              "muscle_table")
     print(f"== Worm-v2: run time against error ({dur:g} s from rest; CPU = time.process_time of "
           f"the stepping loop; reference: the same model at dt {V2_REF_DT_S:g} s)\nconfig: "
@@ -346,7 +352,7 @@ def v2_main(quick: bool) -> None:
     tc0 = base.limit_timeconst_s or 2e-3
     cones = (base.cone, "elliptic" if base.cone == "pyramidal" else "pyramidal")
     contacts = {f"{c[:3]} {tc:g}": {"cone": c, "limit_timeconst_s": tc}
-                for tc in (tc0, 2 * tc0) for c in cones}
+                for tc in (tc0, 1e-3 if tc0 != 1e-3 else 2e-3) for c in cones}
     if quick:
         contacts = dict(list(contacts.items())[:1])
     rows = []
@@ -370,10 +376,13 @@ def v2_main(quick: bool) -> None:
                 todo = [(dt, "euler") for dt in V2_DTS]
                 if gas:
                     todo += [(dt, "istiff") for dt in V2_DTS]
+                    todo += [(dt, "idisc") for dt in V2_DTS]
                 if cname == first and vname == "v2 line":
                     todo += [(1e-3, "implicitfast"), (1e-3, "rk4"), (2e-3, "rk4")]
                 for dt, integ in todo:
-                    ref = refs.get(integ, refs["euler"])
+                    # the idisc rows against the implicit stiffness' converged run (the
+                    # integrator at 2.5e-5 s moves it by 0.1 %)
+                    ref = refs.get("istiff" if integ == "idisc" else integ, refs["euler"])
                     r = v2_run(base, dt, vkw, gait, dur, integrator=integ, **cch)
                     if isinstance(r, str):
                         print(f"{cname:10} {vname:10} {gname:5} {dt:7.1e} {integ:>6} "
@@ -392,7 +401,8 @@ def v2_main(quick: bool) -> None:
     print_guard_calibration(runs)
     default_dt = base.timestep_s
     if default_dt:
-        mode = "istiff" if base.implicit_stiffness else "euler"
+        mode = ("idisc" if base.integrator == "discrete" else "istiff") \
+            if base.implicit_stiffness else "euler"
         sel = [(row, e) for row, a, e in runs if row[3] == default_dt and row[4] == mode
                and row[0] == first and row[1] == "v2 line"]
         for row, e in sel:
@@ -426,18 +436,22 @@ def print_guard_calibration(runs) -> None:
     _, m, n, good, bad = best
     # the implicit stiffness' margin (one for its three muscle elements), on its own rows
     best_i = None
-    for s_imp in grid + (3.0, 3.5, 4.0):
-        mi = {**m, **{f"{k}{t}": s_imp for k, t in (("muscle curve (rest", ", implicit)"),
-                                                    ("muscle curve (working point",
-                                                     ", implicit)"),
-                                                    ("gas spring", " (implicit)"))}}
-        n, good, _, bad = tally(mi)
-        key = (bad == 0, good, -bad, -s_imp)
-        if best_i is None or key > best_i[0]:
-            best_i = (key, mi, n, good, bad, s_imp)
-    _, m, n, good, bad, s_imp = best_i
+    found = {}
+    for kind in ("implicit", "discrete"):
+        best_i = None
+        for s_imp in grid + (3.0, 3.5, 4.0, 4.5, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0):
+            mi = {**m, **{f"{k}{t}": s_imp for k, t in (("muscle curve (rest", f", {kind})"),
+                                                        ("muscle curve (working point",
+                                                         f", {kind})"),
+                                                        ("gas spring", f" ({kind})"))}}
+            n, good, _, bad = tally(mi)
+            key = (bad == 0, good, -bad, -s_imp)
+            if best_i is None or key > best_i[0]:
+                best_i = (key, mi, n, good, bad, s_imp)
+        _, m, n, good, bad, found[kind] = best_i
     print(f"best margins on this grid: {m}: accepts {n}, within 2 %: {good} of {good_all}, "
-          f"beyond 5 %: {bad} (implicit stiffness: {s_imp:g})")
+          f"beyond 5 %: {bad} (implicit stiffness: implicitfast {found['implicit']:g}, "
+          f"discrete {found['discrete']:g})")
     for row, a, e in runs:
         if _fits(a, {}) and e > DEFAULT_TOL:
             print(f"  accepted but beyond 2 %: {row[:5]} {e:.2%} (limiting: {a.limiting.name})")

@@ -1,7 +1,8 @@
 """Fuzz of the hpam.muscle engine plugin with malformed models and states (issue 26).
 
-Two models: a one-muscle worm with wall pads (curves with nf = 2) and a two-muscle worm on the
-gas model (curves + gas field). Cases, by kind:
+Three models: a one-muscle worm with wall pads (curves with nf = 2), a two-muscle worm on the
+gas model (curves + gas field), and that worm with the implicit stiffness (issue 22: actdim 2,
+an affine gain, the "implicit" attribute, implicitfast). Cases, by kind:
 
   truncated      the curves or gas field cut to 0..size-1 values, or one value too long
   huge sizes     n_p, n_e, nf (and the gas n_p, n_e) that wrap a 32-bit product or are absurd,
@@ -63,7 +64,8 @@ def make_cases(seed: int) -> list[dict]:
     def add(kind, model, op, **kw):
         cases.append({"kind": kind, "model": model, "op": op, **kw})
 
-    for model, block in (("pads", "curves"), ("gas", "curves"), ("gas", "gas")):
+    for model, block in (("pads", "curves"), ("gas", "curves"), ("gas", "gas"),
+                         ("implicit", "curves"), ("implicit", "gas")):
         hn = layout.CURVES.size if block == "curves" else layout.GAS.size
         for n in (0, 1, hn // 2, hn - 1, hn, hn + 1, -1, -2, "half", "plus1"):
             add("truncated", model, "resize", block=block, n=n)
@@ -117,11 +119,22 @@ def make_cases(seed: int) -> list[dict]:
             add("after init", model, "after_address", what=what, value=v)
         add("after init", model, "batch", factor=1.1)
         add("after init", model, "batch_nodes", factor=1.1)
-    for model in ("pads", "gas"):
+    for model in ("pads", "gas", "implicit"):
         for v in (nan, inf, -inf, 1e300):
             add("bad state", model, "ctrl", value=v)
             add("bad state", model, "act", value=v)
         add("bad state", model, "qpos", value=nan)
+    for v in (nan, inf, -inf, 1e300, -1e300):  # the implicit stiffness' damping activation
+        add("bad state", "implicit", "act", value=v, slot=1)
+    for v in ("0", "-1", "nan", "inf", "5", "4.0000001", "1e-300x", ""):
+        add("out of range", "implicit", "config", implicit=v)
+    add("out of range", "gas", "config", implicit="1")  # actdim 1: refused
+    for what in ("gaintype", "gainprm", "biastype", "actdim", "actlimited"):
+        add("out of range", "implicit", "actuator", what=what)
+    for model, block, lay in (("implicit", "curves", layout.CURVES),
+                              ("implicit", "gas", layout.GAS)):
+        for f in lay.fields:
+            add("after init", model, "after", block=block, values={f.name: nan})
     return cases
 
 
@@ -137,6 +150,8 @@ class _Models:
         self.specs = {
             "pads": Worm(WormConfig(n_muscles=1), stability="off").spec,
             "gas": Worm(WormConfig(n_muscles=2), gas=GasConfig(), stability="off").spec,
+            "implicit": Worm(WormConfig(n_muscles=2, gas=GasConfig(), implicit_stiffness=1.0),
+                             stability="off").spec,
         }
 
     def spec(self, model):
@@ -189,8 +204,22 @@ def run_case(models: _Models, c: dict) -> str:
             num.data = data or [1.0]  # an empty numeric is MuJoCo's own error
         elif op == "config":
             cfg = dict(spec.plugins[0].config)
-            cfg.update({k: c[k] for k in ("curves", "gas") if k in c})
+            cfg.update({k: c[k] for k in ("curves", "gas", "implicit") if k in c})
             spec.plugins[0].config = cfg
+        elif op == "actuator":
+            a = spec.actuator("muscle0")
+            w = c["what"]
+            if w == "gaintype":
+                a.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+            elif w == "gainprm":
+                a.gainprm = [0.0, 0.0, -2.0] + [0.0] * (len(a.gainprm) - 3)
+            elif w == "biastype":
+                a.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+            elif w == "actdim":
+                a.actdim = 1
+            else:
+                a.actlimited = True
+                a.actrange = [0.0, 100.0]
         m = spec.compile()
     except ValueError:
         return "refused"
@@ -252,7 +281,7 @@ def run_case(models: _Models, c: dict) -> str:
             d.ctrl[mus[0]] = c["value"]
             mujoco.mj_step(m, d, 20)
         elif op == "act":
-            d.act[m.actuator_actadr[mus[0]]] = c["value"]
+            d.act[m.actuator_actadr[mus[0]] + c.get("slot", 0)] = c["value"]
             mujoco.mj_step(m, d, 20)
         else:
             d.qpos[:] = c["value"]

@@ -505,7 +505,8 @@ static void hpam_force_slopes(const mjtNum* h, double L, double p, double* dfdl,
 
 /* whether MuJoCo's step solves velocity derivatives implicitly (the implicit stiffness) */
 static int hpam_implicit_step(const mjModel* m) {
-  return m->opt.integrator == mjINT_IMPLICIT || m->opt.integrator == mjINT_IMPLICITFAST;
+  return m->opt.integrator == mjINT_IMPLICIT || m->opt.integrator == mjINT_IMPLICITFAST ||
+         m->opt.integrator == mjINT_DISCRETE;
 }
 
 static void hpam_compute(const mjModel* m, mjData* d, int instance, int capability_bit) {

@@ -62,7 +62,7 @@ tc >= 2 dt and otherwise raises tc to 2 dt (its ``refsafe``), silently softening
 stop; the guard refuses instead."""
 
 CALIBRATED_SAFETY = {"muscle curve (rest)": 0.3, "muscle curve (working point)": 1.2,
-                     "gas spring": 1.2, "spring": 0.8}
+                     "gas spring": 1.2, "spring": 0.8, "gas (valve flow)": 0.5}
 """The calibrated guard's margins (a robot's ``guard_model="calibrated"``): fractions of each
 element's explicit limit 2 / omega (an estimate, hence margins above 1 where the runs stay
 accurate beyond it), calibrated on error over the frontier grid of
@@ -72,7 +72,8 @@ model at dt 2.5e-5 s; ``benchmarks/results/frontier/worm_v2.txt``): the margins 
 0.1 .. 2.5 that accept no row beyond 5 % and the most within 2 %: 94 accepted, 92 of the 93 rows
 within 2 %, none beyond 5 %. Checked against the v1-mass grid too (10 g lids, the free table:
 108 rows, none accepted beyond 5 %). Pad servo and return spring keep 0.8 (never limiting on
-either grid)."""
+either grid). The gas model's pressure ODE (explicit Euler of a relaxation of rate lambda,
+limit 2 / lambda): 0.5, where the step stays monotone (dt lambda <= 1)."""
 
 CALIBRATED_SAFETY_IMPLICIT = {"muscle curve (rest)": 2.5, "muscle curve (working point)": 2.5,
                               "gas spring": 2.5}
@@ -84,6 +85,12 @@ CALIBRATED_SAFETY_IMPLICIT = {"muscle curve (rest)": 2.5, "muscle curve (working
 implicit row within 2 %: 2.5 x the trapped gas's limit (2.2e-4 s on Worm-v2) accepts 5e-4 s
 (+0.2 .. +0.8 % wave, +0.3 .. -1.6 % CEM over the 4 contact settings) and refuses 1e-3 s (-81 ..
 -148 %)."""
+
+CALIBRATED_SAFETY_DISCRETE = {"muscle curve (rest)": 5.0, "muscle curve (working point)": 5.0,
+                              "gas spring": 5.0}
+"""The same under MuJoCo's discrete integrator (a robot's ``integrator="discrete"``), whose
+constraint solve sees the implicit damping (under implicitfast the constraint forces are solved
+without it, and a muscle held by a stop or an equality chatters at large dt). Provisional."""
 
 MODES = ("raise", "warn", "off")
 
@@ -107,9 +114,10 @@ class Element:
     def __post_init__(self) -> None:
         if not (isinstance(self.limit_s, (int, float)) and self.limit_s > 0.0):
             raise ValueError(f"limit_s of {self.name!r} must be > 0 s, got {self.limit_s!r}")
-        if self.safety is not None and not 0.0 < self.safety <= 4.0:
-            # > 1 where the run is accurate beyond the estimate (a calibrated margin)
-            raise ValueError(f"safety of {self.name!r} must be in (0, 4], got {self.safety!r}")
+        if self.safety is not None and not 0.0 < self.safety <= 10.0:
+            # > 1 where the run is accurate beyond the estimate (a calibrated margin; an
+            # implicitly integrated element's explicit limit is no stability bound)
+            raise ValueError(f"safety of {self.name!r} must be in (0, 10], got {self.safety!r}")
 
 
 @dataclass(frozen=True)
@@ -246,6 +254,7 @@ def enforce(assessment: Assessment, mode: str = "raise") -> Assessment:
 
 __all__ = [
     "CALIBRATED_SAFETY",
+    "CALIBRATED_SAFETY_DISCRETE",
     "CALIBRATED_SAFETY_IMPLICIT",
     "CONSTRAINT_SAFETY",
     "MODES",

@@ -79,7 +79,7 @@ from ..actuation.chamber import ChamberModel
 from ..actuation.fibers import FiberStress, StrengthWatch, fiber_strength_mpa
 from ..analysis.air import AirLedger, AirMeter
 from ..robots.worm import WormConfig
-from ..robots.worm_parts import V2_LINE, worm_v2_changes
+from ..robots.worm_parts import V2_LAG_NUMERICS, V2_LINE, worm_v2_changes
 from . import _common
 from .worm_v0 import WormEnv as WormEnvV0
 
@@ -97,6 +97,8 @@ def v2_config(design=None, n_muscles: int = 6, **changes) -> WormConfig:
     ``changes``."""
     design = preset("table1-a60") if design is None else design
     base, sources = worm_v2_changes(design, n_muscles=n_muscles)
+    if "line" in changes and changes["line"] is None and changes.get("gas") is None:
+        base = {**base, **V2_LAG_NUMERICS}  # the first-order valve's numerics
     return WormConfig(design=design).with_(**{"sources": sources, **base, **changes})
 
 

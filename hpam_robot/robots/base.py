@@ -123,6 +123,12 @@ def _same_value(a, b) -> bool:
         return False
 
 
+
+INTEGRATORS = {"": mujoco.mjtIntegrator.mjINT_EULER, "euler": mujoco.mjtIntegrator.mjINT_EULER,
+               "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+               "discrete": mujoco.mjtIntegrator.mjINT_DISCRETE}
+"""``RobotConfig.integrator``: MuJoCo's integrator of each name ("": the robot's default)."""
+
 @dataclass(frozen=True)
 class RobotConfig:
     """What every robot config has (SI units). Subclasses add their own fields and call
@@ -160,6 +166,10 @@ class RobotConfig:
                        ``implicitfast`` integrator at the end-of-step velocity (the plugin's
                        "implicit stiffness"; alpha 1: backward Euler, >= 1/2 unconditionally
                        stable for a linear spring); it vanishes with dt. Ignored without gas
+    integrator         MuJoCo's integrator: "" (default: Euler, or implicitfast with the
+                       implicit stiffness), "euler", "implicitfast" or "discrete" (MuJoCo's
+                       discrete step map: the constraint solve sees the implicit damping, so
+                       a muscle held by a stop or equality stays consistent at larger dt)
     curve_resolution   the grid of the per-step lookup (:class:`CurveResolution`)
     table_resolution   the force table's resolution (``get_table`` keys p_kpa_max, n_p, n_eps,
                        p_scale_kpa; a dict or pairs, held as sorted pairs), or None: the
@@ -181,6 +191,7 @@ class RobotConfig:
     line: PneumaticLine | None = None
     implicit_stiffness: float = quantity(0.0, unit="1", range=(0.0, 4.0),
                                          source="numerical: 0, explicit (v0/v1)")
+    integrator: str = ""
     curve_resolution: CurveResolution = field(default_factory=CurveResolution)
     table_resolution: tuple | None = None
     sources: tuple = ()
@@ -197,6 +208,9 @@ class RobotConfig:
             if not isinstance(self.line, PneumaticLine):
                 raise ValueError(f"line must be a PneumaticLine or None, got {self.line!r}")
             object.__setattr__(self, "gas", self.line.gas_config())
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"integrator must be one of {tuple(INTEGRATORS)}, got "
+                             f"{self.integrator!r}")
         if self.gas is not None and not isinstance(self.gas, GasConfig):
             raise ValueError(f"gas must be a GasConfig or None, got {self.gas!r}")
         if self.table_resolution is not None:
@@ -379,7 +393,10 @@ class MuscleRobot:
         spec = use_plugin(cls.build_spec(config), curves, cls.muscle_names_of(config),
                           valve_tau_s=tau, pads=pads, pad_gain_n_per_m=gain,
                           gas=chamber, implicit_stiffness=alpha if chamber is not None else 0.0)
-        if alpha > 0 and chamber is not None:  # the implicit stiffness needs an implicit step
+        integ = getattr(config, "integrator", "")
+        if integ:
+            spec.option.integrator = INTEGRATORS[integ]
+        elif alpha > 0 and chamber is not None:  # the implicit stiffness needs an implicit step
             spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         return spec
 

@@ -76,6 +76,7 @@ from .._validate import check_range as _check
 from ..actuation.bank import AuxOutput, CurveResolution, ForceLookup, MuscleCurves
 from ..actuation.stability import (
     CALIBRATED_SAFETY,
+    CALIBRATED_SAFETY_DISCRETE,
     CALIBRATED_SAFETY_IMPLICIT,
     Element,
     constraint_element,
@@ -718,8 +719,10 @@ class Worm(MuscleRobot):
         # with the implicit stiffness (gas model), the muscle's own springs are solved
         # implicitly: their elements keep their explicit limits but take the implicit margins
         implicit = c.implicit_stiffness > 0 and chamber is not None
-        tag = ", implicit" if implicit else ""
-        margins = CALIBRATED_SAFETY_IMPLICIT if implicit else CALIBRATED_SAFETY
+        discrete = implicit and c.integrator == "discrete"
+        tag = ", discrete" if discrete else ", implicit" if implicit else ""
+        margins = (CALIBRATED_SAFETY_DISCRETE if discrete else
+                   CALIBRATED_SAFETY_IMPLICIT if implicit else CALIBRATED_SAFETY)
         rest = muscle_element(k0, m, cls.rise_kpa_s_of(c, cv, chamber), cv.p_kpa_max,
                               name=f"muscle curve (rest{tag})")
         kw = working_stiffness_n_per_m(cv, c)
@@ -746,11 +749,13 @@ class Worm(MuscleRobot):
                                safety=CALIBRATED_SAFETY["spring"]))
         if chamber is not None:
             kg = chamber.gas_spring_n_per_m()
-            out.append(Element(f"gas spring{' (implicit)' if implicit else ''}",
+            out.append(Element(f"gas spring{f' ({tag[2:]})' if implicit else ''}",
                                spring_limit_s(kg, m),
                                f"trapped gas {kg:.3g} N/m on {m:.3g} kg",
                                safety=margins["gas spring"]))
-            out.append(rate_element("gas (valve flow)", chamber.rate_bound_per_s()))
+            flow = rate_element("gas (valve flow)", chamber.rate_bound_per_s())
+            out.append(Element(flow.name, flow.limit_s, flow.detail,
+                               safety=CALIBRATED_SAFETY["gas (valve flow)"]))
         return out
 
     def _perturb(self, qpos_noise: float, rng: np.random.Generator) -> None:

@@ -33,23 +33,33 @@ from ..actuation.valves import PneumaticLine
 from ..params import check_fields, quantity
 from .arm_parts import ONYX, HelicalSpring, Material, muscle_mass_kg, plate_mass_kg
 
-__all__ = ["POLYURETHANE", "V2_LINE", "V2_NUMERICS", "WORM_SPRING", "TubeBundle",
-           "worm_v2_changes"]
+__all__ = ["POLYURETHANE", "V2_LAG_NUMERICS", "V2_LINE", "V2_NUMERICS", "WORM_SPRING",
+           "TubeBundle", "worm_v2_changes"]
 
-V2_NUMERICS = {"timestep_s": 5e-4, "limit_timeconst_s": 1e-3, "n_pads": 2,
+V2_NUMERICS = {"timestep_s": 1e-3, "limit_timeconst_s": 2e-3, "n_pads": 2,
                "wall_contact": "planes", "pad_modulus_pa": 2.45e6, "cone": "pyramidal",
-               "guard_model": "calibrated", "implicit_stiffness": 1.0}
+               "guard_model": "calibrated", "implicit_stiffness": 1.0,
+               "integrator": "discrete"}
 """The v2 worm's timestep and contact settings (issue 22, chosen on
 ``benchmarks/bench_frontier_worm.py``): 2 pads per muscle on explicit pad-plane pairs (the
 cheaper step), a pad contact with the static stiffness of a 50 Shore A rubber layer (E 2.45 MPa
-by Gent's relation; k_n = E pi rho^2 / t) at a constraint time constant of 1e-3 s that no longer
+by Gent's relation; k_n = E pi rho^2 / t) at a constraint time constant of 2e-3 s that no longer
 follows dt (the guard refuses dt > tc / 2), and the calibrated stability guard. The timestep:
-5e-4 s (tc / 2, the largest the contacts allow) with the muscles' stiffness integrated
-implicitly (``implicit_stiffness`` 1: backward Euler of the curve's slope and the trapped gas's
-spring, ``hpam_muscle.c``, solved by ``implicitfast``): within 1.3 % of the converged reference
-for the hand-made and a CEM-tuned gait, where explicit Euler is 5-13 % off (the trapped gas's
-spring, 2.1e5 N/m on the chain's 2.6 g mode, bounds it near 2.2e-4 s; the previous default
-was 2.5e-4 s)."""
+1e-3 s with the muscles' stiffness integrated implicitly (``implicit_stiffness`` 1: backward
+Euler of the curve's slope and the trapped gas's spring, ``hpam_muscle.c``) under MuJoCo's
+discrete integrator (its constraint solve sees that implicit damping; under implicitfast a muscle
+held by its fiber stop or waist equality chatters at 1e-3 s and the gait fails): within 1 % of
+the converged reference for the hand-made and two CEM-tuned gaits, 2.9 x less CPU per simulated
+second than the previous 2.5e-4 s (explicit Euler, the trapped gas's spring, 2.1e5 N/m on the
+chain's 2.6 g mode, bounds it near 2.2e-4 s). The constraint time constant went from 1e-3 s to
+2e-3 s (the smallest MuJoCo keeps at 1e-3 s): it moves the converged speeds by +5 % (a
+numerical contact regularisation with a measured effect). :data:`V2_LAG_NUMERICS`: the
+first-order valve's (no implicit stiffness)."""
+
+V2_LAG_NUMERICS = {"timestep_s": 5e-4, "limit_timeconst_s": 1e-3, "integrator": ""}
+"""Worm-v2 with the first-order valve instead of the gas model (``pneumatics="lag"``): the
+implicit stiffness needs the gas model, and explicit Euler is within 1 % at 5e-4 s (at 1e-3 s the
+curve's slope, 5.7e4 N/m on 2.6 g, makes the wave 200 % off)"""
 
 POLYURETHANE = Material(
     "polyurethane tube (TPU)", density_kg_m3=1120.0, youngs_modulus_pa=30e6,
@@ -115,7 +125,7 @@ def worm_v2_changes(design: MuscleDesign, n_muscles: int = 6, lid_thickness_m: f
         "tether_drag_n_per_m": tubes.drag_n_per_m(),
         "muscle_table": "confined+elastic", "line": line, "gas": None,
         "pipe_ahead_m": 2.0, "floor_friction": 0.6,
-        **V2_NUMERICS,
+        **V2_NUMERICS, **({} if line is not None else V2_LAG_NUMERICS),
     }
     sources = {
         "lid_mass_kg": f"derived: {lid_material.name} disc r x {lid_thickness_m * 1e3:g} mm "

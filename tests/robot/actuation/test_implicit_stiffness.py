@@ -91,13 +91,34 @@ def test_it_damps_the_stiff_mode_an_explicit_step_cannot_resolve(worm_curves):
     with the implicit stiffness at dt 5e-4 and 1e-3 s; the explicit step at 5e-4 s keeps the
     muscles vibrating (~1 m/s)."""
     final = {}
-    for alpha, dt in ((0.0, 2.5e-5), (ALPHA, 5e-4), (ALPHA, 1e-3), (0.0, 5e-4)):
-        w = _worm(worm_curves, alpha=alpha, dt=dt, lid_mass_kg=0.004, limit_timeconst_s=2e-3)
+    runs = ((0.0, 2.5e-5, ""), (ALPHA, 5e-4, ""), (ALPHA, 1e-3, ""), (ALPHA, 1e-3, "discrete"),
+            (0.0, 5e-4, ""))
+    for alpha, dt, integ in runs:
+        w = _worm(worm_curves, alpha=alpha, dt=dt, lid_mass_kg=0.004, limit_timeconst_s=2e-3,
+                  integrator=integ)
         _, d, mus = _run(w, steps=round(0.5 / dt), kpa=(40.0, 40.0))
-        final[(alpha, dt)] = float(np.max(np.abs(d.actuator_velocity[mus])))
-    for key in ((0.0, 2.5e-5), (ALPHA, 5e-4), (ALPHA, 1e-3)):
+        final[(alpha, dt, integ)] = float(np.max(np.abs(d.actuator_velocity[mus])))
+    for key in runs[:-1]:
         assert final[key] < 1e-3, final
-    assert final[(0.0, 5e-4)] > 0.05, final
+    assert final[runs[-1]] > 0.05, final
+
+
+def test_the_discrete_integrator_solves_the_same_damping(worm_curves):
+    """Under MuJoCo's discrete integrator the plugin sets the same D as under implicitfast
+    (the state after one step is the same; only the step map differs)."""
+    a = _worm(worm_curves, integrator="discrete")
+    b = _worm(worm_curves)
+    assert a.model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
+    for w in (a, b):
+        w.reset()
+        w.data.ctrl[w.bank.actuator_ids] = (45.0, 10.0)
+        mujoco.mj_forward(w.model, w.data)
+    adr = a.model.actuator_actadr[a.bank.actuator_ids]
+    np.testing.assert_array_equal(a.data.act_dot[adr + 1], b.data.act_dot[adr + 1])
+    _, d, mus = _run(a)
+    assert np.all(d.act[a.model.actuator_actadr[mus] + 1] > 0.0)
+    with pytest.raises(ValueError, match="integrator"):
+        WormConfig(integrator="rk5")
 
 
 def test_bad_settings_are_refused(worm_curves):

@@ -15,7 +15,7 @@ from hpam_robot.robots.arm import ARM_V2_CHANGES, Arm, ArmConfig
 from hpam_robot.robots.worm import Worm
 
 STATE = mujoco.mjtState.mjSTATE_INTEGRATION
-LAG = {"line": None, "gas": None}
+LAG = {"line": None, "gas": None, "limit_timeconst_s": 1e-3, "integrator": ""}
 
 
 @pytest.fixture(scope="module")
@@ -34,18 +34,24 @@ def _worm_ok(cfg, curves) -> bool:
 
 
 def test_v2_defaults_are_the_frontier_choice(worm_v2):
-    assert worm_v2.timestep_s == 5e-4 and worm_v2.limit_timeconst_s == 1e-3
+    assert worm_v2.timestep_s == 1e-3 and worm_v2.limit_timeconst_s == 2e-3
     assert worm_v2.wall_contact == "planes" and worm_v2.guard_model == "calibrated"
     assert worm_v2.gas is not None  # the gas model is Worm-v2's default pneumatics
     assert worm_v2.implicit_stiffness == 1.0  # backward Euler of the muscles' stiffness
+    assert worm_v2.integrator == "discrete"
     arm = ArmConfig(**ARM_V2_CHANGES)
     assert arm.timestep_s == 5e-4 and arm.limit_timeconst_s == 2e-3
     assert arm.implicit_stiffness == 0.0  # 1e-3 s implicit: 1.4 %, but stops chatter
     env = gym.make("hpam/Worm-v2")
     u = env.unwrapped
-    assert u.frame_skip == 40 and u.robot.stability.ok
-    assert u.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert u.frame_skip == 20 and u.robot.stability.ok
+    assert u.model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
     env.close()
+    lag = gym.make("hpam/Worm-v2", pneumatics="lag").unwrapped  # no gas: no implicit stiffness
+    assert lag.config.timestep_s == 5e-4 and lag.config.limit_timeconst_s == 1e-3
+    assert lag.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
+    assert lag.robot.stability.ok
+    lag.close()
 
 
 EXPLICIT = {"implicit_stiffness": 0.0}
@@ -53,12 +59,13 @@ EXPLICIT = {"implicit_stiffness": 0.0}
 
 @pytest.mark.parametrize("changes,dt,accepted", [
     # errors: bench_frontier_worm.py --model v2 (4 s, hand-made wave / CEM gait, against the same
-    # model at dt 2.5e-5 s)
-    ({}, 5e-4, True),  # the default: gas model, implicit stiffness: WAVE / CEM
-    ({}, 2.5e-4, True),
-    ({"limit_timeconst_s": 2e-3}, 1e-3, False),  # implicit at 1e-3 s: IMP1E3
-    ({**EXPLICIT}, 2.5e-4, True),  # explicit: +0.2 % / +0.3 %
-    ({**EXPLICIT}, 5e-4, False),  # explicit at 5e-4 s: -6.0 % / -12.2 % (the trapped gas)
+    # model at dt 2.5e-5 s; benchmarks/results/frontier/worm_v2.txt)
+    ({}, 1e-3, True),  # the default: implicit stiffness, discrete integrator: +0.6 % / +0.1 %
+    ({}, 5e-4, True),
+    ({"integrator": "implicitfast"}, 1e-3, False),  # -123 % / -81 %: the stops chatter
+    ({"integrator": "implicitfast", "limit_timeconst_s": 1e-3}, 5e-4, True),  # +0.8 / +0.3 %
+    ({**EXPLICIT, "integrator": ""}, 2.5e-4, True),  # explicit: +0.2 % / +0.3 %
+    ({**EXPLICIT, "integrator": ""}, 5e-4, False),  # -5.4 % / -15 % (the trapped gas)
     ({**LAG, "valve_tau_s": 0.05}, 2.5e-4, True),  # -0.1 %
     ({**LAG, "valve_tau_s": 0.05}, 5e-4, True),  # -0.8 % (the first-order valve allows 5e-4 s)
     ({**LAG, "valve_tau_s": 0.005}, 5e-4, False),  # +0.7 % (wave) but +9.1 % (CEM gait)
@@ -73,14 +80,14 @@ def test_worm_guard_on_the_grid_corners(worm_v2, worm_v2_curves, changes, dt, ac
 
 
 def test_worm_guard_refuses_a_timestep_that_would_soften_the_contact(worm_v2):
-    """dt > tc / 2 (here 1e-3 s > 5e-4 s): MuJoCo would raise the contacts' time constant to
+    """dt > tc / 2 (here 2e-3 s > 1e-3 s): MuJoCo would raise the contacts' time constant to
     2 dt and soften them silently; the config refuses it, naming the field."""
     with pytest.raises(ValueError, match="limit_timeconst_s"):
-        worm_v2.with_(timestep_s=1e-3)
-    cfg = worm_v2.with_(timestep_s=4e-4)
+        worm_v2.with_(timestep_s=2e-3)
+    cfg = worm_v2.with_(timestep_s=8e-4)
     names = {e.name: e for e in Worm.assess_config(cfg, Worm.make_curves(
         cfg.force_lookup(), cfg)).elements}
-    assert names["constraints"].limit_s == 1e-3 and names["constraints"].safety == 0.5
+    assert names["constraints"].limit_s == 2e-3 and names["constraints"].safety == 0.5
 
 
 @pytest.mark.parametrize("valve,dt,accepted", [
