@@ -333,7 +333,14 @@ def evaluate(spec: EvalSpec, candidates: Sequence[Candidate], seeds: Sequence[in
     records = []
     for label, ranges, options, extra, seeds_c in todo:
         for c in candidates:
-            env = spec.make_env(ranges, max_episode_steps, extra)
+            try:
+                env = spec.make_env(ranges, max_episode_steps, extra)
+            except ValueError as e:  # a variant the model refuses (the stability guard)
+                if extra is None:
+                    raise
+                log(f"  {label:>24}  refused: {e}", flush=True)
+                records += [_refused(label, c, int(s), e) for s in seeds_c]
+                continue
             try:
                 for s in seeds_c:
                     rec = episode_metrics(env, c.act, int(s), options)
@@ -345,6 +352,19 @@ def evaluate(spec: EvalSpec, candidates: Sequence[Candidate], seeds: Sequence[in
             log(f"  {label:>24}  {c.name:<32} return "
                 f"{np.mean([r['return'] for r in records[-len(seeds_c):]]):9.2f}", flush=True)
     return records
+
+
+def _refused(label: str, c: Candidate, seed: int, err: Exception) -> dict:
+    """The record of an episode the env refused to build (metrics nan, the refusal as its
+    failure)."""
+    rec = {k: math.nan for k in ("return", "duration_s", "advance_mm", "speed_mm_s", "glide_mm",
+                                 "final_error_mm", "success", "air_nl", "air_nl_per_m",
+                                 "energy_j", "cost_of_transport", "command_hz",
+                                 "command_kpa_mean")}
+    rec.update(seed=seed, steps=0, failure=f"refused: {str(err).split(';')[0][:160]}",
+               condition=label, policy=c.name, budget_env_steps=c.budget_env_steps,
+               budget_note=c.budget_note)
+    return rec
 
 
 def _ms(values) -> tuple[float, float]:

@@ -314,3 +314,22 @@ def test_hpam_eval_of_an_arm_run_beside_the_reach_controller(tmp_path):
     eps = _read(run / "evaluation" / "episodes.csv")
     assert sorted(e["policy"] for e in eps) == ["ReachController"] * 2 + ["stub (arm-run)"] * 2
     assert all(e["command_hz"] == "nan" for e in eps)
+
+
+def test_a_variant_the_model_refuses_is_a_refused_row(monkeypatch):
+    """A variant whose env the stability guard refuses gives one failed record per seed
+    ('refused: ...', metrics nan) and the evaluation goes on; the table counts the failures."""
+    from hpam_robot.learning import evaluation as ev
+
+    spec = ev.EvalSpec("hpam/Arm-v2", {"n_segments": 1}, max_episode_steps=2)
+    monkeypatch.setattr(ev, "variants", lambda s: [("dt 10 ms", {"timestep_s": 0.01})])
+    c = ev.Candidate("zero", lambda obs, info: np.zeros(3, dtype=np.float32), 0)
+    recs = ev.evaluate(spec, [c], [20000, 20001], randomized=False, with_variants=True)
+    bad = [r for r in recs if r["condition"] == "dt 10 ms"]
+    assert len(bad) == 2 and all(r["failure"].startswith("refused: ") for r in bad)
+    assert all(np.isnan(r["final_error_mm"]) for r in bad)
+    rows = {r["condition"]: r for r in ev.summarize(recs)}
+    assert rows["dt 10 ms"]["failures"] == 2 and rows["default"]["failures"] == 0
+    with pytest.raises(ValueError):  # the default condition still raises
+        ev.evaluate(ev.EvalSpec("hpam/Arm-v2", {"n_segments": 1, "timestep_s": 0.01}), [c],
+                    [1], randomized=False)
