@@ -219,6 +219,17 @@ class MuscleCurves:
         out = bilinear(self.cells, self.stride, x, y)
         return out.reshape(shape + (len(self.names),))
 
+    def evaluate_field(self, eps, p_kpa, name: str) -> NDArray:
+        """Curve ``name`` at (eps, p_kpa): ``evaluate(eps, p_kpa)[..., field(name)]``, the same
+        values, with that column's cells only."""
+        col = self.field(name)
+        e, p = np.asarray(eps, float), np.asarray(p_kpa, float)
+        if e.shape != p.shape:
+            e, p = np.broadcast_arrays(e, p)
+        x = np.minimum(np.maximum(e.ravel() * self.inv_de, self.x_lo), self.x_hi)  # np.clip
+        y = np.minimum(np.maximum(p.ravel() * self.inv_dp, 0.0), self.y_hi)
+        return bilinear(self.cells_for((col,)), self.stride, x, y)[:, 0].reshape(e.shape)
+
     def force_n(self, eps, p_kpa) -> NDArray:
         """Muscle force F >= 0 (N) of the curves (as applied by the bank)."""
         return -self.evaluate(eps, p_kpa)[..., 0]

@@ -126,7 +126,7 @@ def action_to_kpa(action, n: int, p_kpa_max: float) -> np.ndarray:
         raise ValueError(f"action must have shape ({n},), got {a.shape}")
     if not np.all(np.isfinite(a)):
         raise ValueError(f"action must be finite, got {a}")
-    return 0.5 * p_kpa_max * (np.clip(a, -1.0, 1.0) + 1.0)
+    return 0.5 * p_kpa_max * (np.minimum(np.maximum(a, -1.0), 1.0) + 1.0)  # np.clip's values
 
 
 def check_render_args(render_mode, modes, width, height) -> tuple[int, int]:

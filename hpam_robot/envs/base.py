@@ -345,7 +345,9 @@ class MuscleEnv(gym.Env):
         """First half of a step: the action's commanded pressures (kPa), set on the robot."""
         cmd = _common.action_to_kpa(action, self.robot.n_muscles, self.p_kpa_max)
         self._command[:] = cmd
-        self.robot.set_pressures(cmd)
+        # the robot's set_pressures without its second check: action_to_kpa's pressures are
+        # finite and in [0, p_kpa_max], regulator setpoints (the envs refuse valve commands)
+        self.bank.command_kpa[:] = cmd
         return cmd
 
     def _after_physics(self, cmd: NDArray):

@@ -879,8 +879,7 @@ class Arm(MuscleRobot):
     def bulge_radius_m(self) -> NDArray:
         """Each muscle's bulge radius r_max (m), (n_muscles,), from the curves at its current
         contraction and chamber pressure."""
-        cv = self.bank.curves
-        return cv.evaluate(self.bank.eps, self.bank.pressure_kpa)[:, cv.field("r_max_m")]
+        return self.bank.curves.evaluate_field(self.bank.eps, self.bank.pressure_kpa, "r_max_m")
 
     def neighbour_gap_m(self) -> NDArray:
         """Gap between neighbouring bulges of each segment (m), (n_segments, 3): pair j is muscles

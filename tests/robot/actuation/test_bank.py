@@ -140,3 +140,17 @@ def test_curve_refinement_converges_at_second_order(table):
         worst = np.max(np.abs(d)) / F.max()
     assert rms[0] / rms[1] >= 3.0 and rms[1] / rms[2] >= 3.0
     assert worst < 1e-4
+
+
+def test_evaluate_field_is_the_column_of_evaluate(table):
+    """MuscleCurves.evaluate_field: one curve with its column's cells only, the same values as
+    evaluate's column (inside, outside and on the grid, broadcast and elementwise)."""
+    cv = MuscleCurves(table, resolution=CurveResolution(64, 8))
+    assert len(cv.names) >= 2
+    rng = np.random.default_rng(0)
+    e, p = rng.uniform(-0.1, 1.1, 300), rng.uniform(-5.0, 80.0, 300)
+    for name in cv.names:
+        j = cv.field(name)
+        np.testing.assert_array_equal(cv.evaluate_field(e, p, name), cv.evaluate(e, p)[:, j])
+        np.testing.assert_array_equal(cv.evaluate_field(0.2, p, name),
+                                      cv.evaluate(0.2, p)[:, j])

@@ -52,6 +52,31 @@ def test_planes_give_the_boxes_gait(worm_curves):
     assert abs(db - da) < 1e-6 * abs(da) + 1e-9
 
 
+@pytest.mark.parametrize("changes", [{}, {"n_pads": 2, "wall_contact": "planes"},
+                                     {**V2ISH, "timestep_s": 5e-4, "cone": "elliptic"}])
+def test_wall_force_is_the_contacts_normal_force(worm_curves, changes):
+    """Worm.wall_force_n (vectorised for pyramidal condim-3 contacts) is, bit for bit, the sum
+    over each muscle's pad contacts of mj_contactForce's normal force, in contact order."""
+    w = Worm(WormConfig(**changes), curves=worm_curves, stability="off")
+    w.reset()
+    g, n = TravellingWave(), round(0.01 / w.config.timestep_s)
+    pad = w._pad_geom_muscle
+    f, seen = np.zeros(6), 0
+    for i in range(40):
+        w.set_pressures(g.command_kpa(i * 0.01, w.n))
+        w.step(n)
+        want = np.zeros(w.n)
+        for c in range(w.data.ncon):
+            con = w.data.contact[c]
+            k = max(pad[con.geom1], pad[con.geom2])
+            if k >= 0:
+                mujoco.mj_contactForce(w.model, w.data, c, f)
+                want[k] += f[0]
+        np.testing.assert_array_equal(w.wall_force_n(), want)
+        seen += int(np.count_nonzero(want))
+    assert seen > 0  # the pads pressed the wall
+
+
 @pytest.mark.parametrize("cone,tol", [("elliptic", 1e-3), ("pyramidal", 0.05)])
 def test_pad_contact_has_the_rubber_stiffness(worm_curves, cone, tol):
     """A pad pressed on the wall sinks by N / k_n, k_n = E pi rho^2 / t: the static normal
