@@ -61,19 +61,22 @@ CONSTRAINT_SAFETY = 0.5
 tc >= 2 dt and otherwise raises tc to 2 dt (its ``refsafe``), silently softening the contact or
 stop; the guard refuses instead."""
 
-CALIBRATED_SAFETY = {"muscle curve (rest)": 0.3, "muscle curve (working point)": 1.2,
+CALIBRATED_SAFETY = {"muscle curve (rest)": 0.2, "muscle curve (working point)": 1.2,
                      "gas spring": 1.2, "spring": 0.8, "gas (valve flow)": 0.5}
 """The calibrated guard's margins (a robot's ``guard_model="calibrated"``): fractions of each
 element's explicit limit 2 / omega (an estimate, hence margins above 1 where the runs stay
 accurate beyond it), calibrated on error over the frontier grid of
 ``benchmarks/bench_frontier_worm.py`` (Worm-v2: dt 1e-4 .. 2e-3 s x 4 valves x 2 gaits x 2 cones
-x 2 constraint time constants, explicit and implicit muscles, 124 rows, each against its own
-model at dt 2.5e-5 s; ``benchmarks/results/frontier/worm_v2.txt``): the margins of a search over
-0.1 .. 2.5 that accept no row beyond 5 % and the most within 2 %: 94 accepted, 92 of the 93 rows
-within 2 %, none beyond 5 %. Checked against the v1-mass grid too (10 g lids, the free table:
-108 rows, none accepted beyond 5 %). Pad servo and return spring keep 0.8 (never limiting on
-either grid). The gas model's pressure ODE (explicit Euler of a relaxation of rate lambda,
-limit 2 / lambda): 0.5, where the step stays monotone (dt lambda <= 1)."""
+x 2 constraint time constants (1e-3, 2e-3 s) x explicit / implicitfast / discrete muscles, 168
+rows, each against its own model at dt 2.5e-5 s; ``benchmarks/results/frontier/worm_v2.txt``):
+the margins of a search that accept no row beyond 5 % and the most within 2 %: 120 accepted,
+118 of the 127 rows within 2 %, none beyond 5 %. The rest element's 0.2 (it was 0.3) refuses the
+5 ms lag's CEM gait at 2.5e-4 s with 2e-3 s constraints (8.1 %) and with it the 50 ms lag at
+5e-4 s (-0.8 %, refused within 2 %: the valve-limited estimate, eq. (1), cannot separate the
+two). Checked against the v1-mass grid too (10 g lids, the free table: 108 rows, none accepted
+beyond 5 %). Pad servo and return spring keep 0.8 (never limiting on either grid). The gas
+model's pressure ODE (explicit Euler of a relaxation of rate lambda, limit 2 / lambda): 0.5,
+where the step stays monotone (dt lambda <= 1)."""
 
 CALIBRATED_SAFETY_IMPLICIT = {"muscle curve (rest)": 2.5, "muscle curve (working point)": 2.5,
                               "gas spring": 2.5}
@@ -86,11 +89,15 @@ implicit row within 2 %: 2.5 x the trapped gas's limit (2.2e-4 s on Worm-v2) acc
 (+0.2 .. +0.8 % wave, +0.3 .. -1.6 % CEM over the 4 contact settings) and refuses 1e-3 s (-81 ..
 -148 %)."""
 
-CALIBRATED_SAFETY_DISCRETE = {"muscle curve (rest)": 5.0, "muscle curve (working point)": 5.0,
-                              "gas spring": 5.0}
+CALIBRATED_SAFETY_DISCRETE = {"muscle curve (rest)": 4.5, "muscle curve (working point)": 4.5,
+                              "gas spring": 4.5}
 """The same under MuJoCo's discrete integrator (a robot's ``integrator="discrete"``), whose
 constraint solve sees the implicit damping (under implicitfast the constraint forces are solved
-without it, and a muscle held by a stop or an equality chatters at large dt). Provisional."""
+without it, and a muscle held by a stop or an equality chatters at large dt). From the same
+grid's discrete rows: the smallest margin that accepts every one within 2 %: 4.5 x the trapped
+gas's limit (2.2e-4 s on Worm-v2) accepts 1e-3 s (+0.64 % wave, +0.14 % CEM; elliptic cone
++0.05 %, -1.55 %), the largest the 2e-3 s constraints allow; with 1e-3 s constraints 5e-4 s
+(+0.6 .. +1.5 %, -0.3 .. +1.7 %)."""
 
 MODES = ("raise", "warn", "off")
 

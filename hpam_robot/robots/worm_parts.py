@@ -56,10 +56,12 @@ chain's 2.6 g mode, bounds it near 2.2e-4 s). The constraint time constant went 
 numerical contact regularisation with a measured effect). :data:`V2_LAG_NUMERICS`: the
 first-order valve's (no implicit stiffness)."""
 
-V2_LAG_NUMERICS = {"timestep_s": 5e-4, "limit_timeconst_s": 1e-3, "integrator": ""}
+V2_LAG_NUMERICS = {"timestep_s": 2.5e-4, "limit_timeconst_s": 1e-3, "integrator": ""}
 """Worm-v2 with the first-order valve instead of the gas model (``pneumatics="lag"``): the
-implicit stiffness needs the gas model, and explicit Euler is within 1 % at 5e-4 s (at 1e-3 s the
-curve's slope, 5.7e4 N/m on 2.6 g, makes the wave 200 % off)"""
+implicit stiffness needs the gas model; explicit Euler is within 0.3 % at 2.5e-4 s and 1 % at
+5e-4 s, which the calibrated guard refuses (its valve-limited estimate of the curve's stiffness
+cannot tell the 50 ms lag there from the 5 ms lag's 8 % at 2.5e-4 s); at 1e-3 s the curve's
+slope, 5.7e4 N/m on 2.6 g, makes the wave 200 % off"""
 
 POLYURETHANE = Material(
     "polyurethane tube (TPU)", density_kg_m3=1120.0, youngs_modulus_pa=30e6,

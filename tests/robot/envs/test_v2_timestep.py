@@ -48,7 +48,7 @@ def test_v2_defaults_are_the_frontier_choice(worm_v2):
     assert u.model.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE
     env.close()
     lag = gym.make("hpam/Worm-v2", pneumatics="lag").unwrapped  # no gas: no implicit stiffness
-    assert lag.config.timestep_s == 5e-4 and lag.config.limit_timeconst_s == 1e-3
+    assert lag.config.timestep_s == 2.5e-4 and lag.config.limit_timeconst_s == 1e-3
     assert lag.model.opt.integrator == mujoco.mjtIntegrator.mjINT_EULER
     assert lag.robot.stability.ok
     lag.close()
@@ -67,7 +67,9 @@ EXPLICIT = {"implicit_stiffness": 0.0}
     ({**EXPLICIT, "integrator": ""}, 2.5e-4, True),  # explicit: +0.2 % / +0.3 %
     ({**EXPLICIT, "integrator": ""}, 5e-4, False),  # -5.4 % / -15 % (the trapped gas)
     ({**LAG, "valve_tau_s": 0.05}, 2.5e-4, True),  # -0.1 %
-    ({**LAG, "valve_tau_s": 0.05}, 5e-4, True),  # -0.8 % (the first-order valve allows 5e-4 s)
+    ({**LAG, "valve_tau_s": 0.05}, 5e-4, False),  # -0.8 %, but the valve-limited estimate
+    # cannot tell it from the 5 ms lag's +8.1 % (CEM) at 2.5e-4 s with 2e-3 s constraints:
+    ({**LAG, "valve_tau_s": 0.005, "limit_timeconst_s": 2e-3}, 2.5e-4, False),
     ({**LAG, "valve_tau_s": 0.005}, 5e-4, False),  # +0.7 % (wave) but +9.1 % (CEM gait)
     ({**LAG, "valve_tau_s": 0.05, "limit_timeconst_s": 2e-3}, 1e-3, False),  # +217 %: the
     # muscle curve's slope at its working point (5.7e4 N/m on 2.6 g)
