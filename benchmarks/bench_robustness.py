@@ -167,6 +167,20 @@ def lhs_cases(n: int, seed: int):
              float(f"{p[i]:.4g}"), bool(bend[i]), int(N[i]), int(law[i])) for i in range(n)]
 
 
+def corner_cases(n_sample: int | None = None, seed: int = 0):
+    """The corners of the LHS box: h/r {0.2, 30}, alpha {0, 179}, t {0, 10}, p {1e-6, 1e4},
+    N {3, 500}, bending on/off, each fiber law (192 cases, same format as :func:`lhs_cases`);
+    ``n_sample``: a seeded subset of the N = 500 ones (all N = 3 ones are kept)."""
+    out = [(x, a, t, p, bend, n, law) for x in (0.2, 30.0) for a in (0.0, 179.0)
+           for t in (0.0, 10.0) for p in (1e-6, 1e4) for bend in (True, False)
+           for n in (3, 500) for law in range(len(LHS_LAWS))]
+    if n_sample is None:
+        return out
+    big = [c for c in out if c[5] == 500]
+    pick = np.random.default_rng(seed).choice(len(big), min(n_sample, len(big)), replace=False)
+    return [c for c in out if c[5] == 3] + [big[i] for i in sorted(pick)]
+
+
 class CaseTimeout(Exception):
     pass
 
@@ -313,6 +327,39 @@ def compare(paths: list[str], rows) -> None:
     print(f"{'all':<48} {cb:>12.2f} {ca:>8.2f} {worst_f:>11.2e} {worst_e:>11.2e}")
 
 
+def n500_timing(n_joints: int = 500, p_kpa: float = 50.0, dense: bool = True) -> None:
+    """Table 1 a60 at ``p_kpa``, N = ``n_joints``, per fiber law: max_contraction and an 8-point
+    sweep (CPU s, this process), and for the extensible laws the dense O(N^3) reference
+    iteration (options linalg="dense") on the same solve, with the change of eps_max."""
+    import warnings
+
+    from hpam_core import max_contraction, preset
+
+    d = preset("table1-a60").with_(n_joints=n_joints)
+    print(f"\nTable 1 a60, {p_kpa:g} kPa, N = {n_joints} (CPU s, one process, load "
+          f"{os.getloadavg()[0]:.1f}):")
+    print(f"{'law':>12} {'max_contraction':>15} {'eps_max':>11} {'sweep 8':>8} "
+          f"{'dense ref':>9} {'|d eps_max|':>11}")
+    for law in LHS_LAWS:
+        spec = ModelSpec(d, law)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            c0 = time.process_time()
+            r = max_contraction(spec, p_kpa)
+            t_max = time.process_time() - c0
+            c0 = time.process_time()
+            sweep(spec, p_kpa, 8)
+            t_sweep = time.process_time() - c0
+            ref = "-"
+            de = "-"
+            if dense and law.extensible:
+                c0 = time.process_time()
+                rd = max_contraction(spec, p_kpa, options={"linalg": "dense"})
+                ref = f"{time.process_time() - c0:.3f}"
+                de = f"{abs(rd.eps - r.eps):.1e}"
+        print(f"{law.name:>12} {t_max:>15.3f} {r.eps:>11.7f} {t_sweep:>8.3f} {ref:>9} {de:>11}")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--points", type=int, default=8, help="heights per sweep")
@@ -322,7 +369,9 @@ def main(argv=None) -> int:
     ap.add_argument("--n-lhs", type=int, default=96, help="cases of --cases lhs")
     ap.add_argument("--cpu-limit", type=float, default=None,
                     help="--cases lhs: stop a case after this many CPU s (counted as a failure)")
-    ap.add_argument("--cases", choices=("grid", "slow", "sample", "table1", "lhs"),
+    ap.add_argument("--n-corners", type=int, default=None,
+                    help="--cases corners: this many of the N = 500 corners (seeded), all N = 3")
+    ap.add_argument("--cases", choices=("grid", "slow", "sample", "table1", "lhs", "corners"),
                     default="grid",
                     help="the wide grid, its slowest cases, a sample, or the Table 1 designs "
                          "(module docstring)")
@@ -330,9 +379,18 @@ def main(argv=None) -> int:
     ap.add_argument("--compare", action="append",
                     help="a --save file of an earlier run: before/after table (repeatable)")
     ap.add_argument("--max-n", type=int, default=None, help="only cases of at most this N")
+    ap.add_argument("--n500", action="store_true",
+                    help="only the N = 500 timing of Table 1 a60 per fiber law")
     args = ap.parse_args(argv)
-    lhs = args.cases == "lhs"
-    todo = lhs_cases(args.n_lhs, args.seed) if lhs else cases(args.quick, args.seed, args.cases)
+    if args.n500:
+        n500_timing()
+        return 0
+    lhs = args.cases in ("lhs", "corners")
+    if args.cases == "corners":
+        todo = corner_cases(args.n_corners, args.seed)
+    else:
+        todo = lhs_cases(args.n_lhs, args.seed) if lhs else cases(args.quick, args.seed,
+                                                                  args.cases)
     if args.max_n is not None:
         todo = [c for c in todo if c[5] <= args.max_n]
     rows = []

@@ -292,6 +292,16 @@ def solve(
             # branch, or beyond eps_max): the equilibrium on the branch from rest, by
             # continuation in height from near rest (the paper's recipe)
             cont = _from_rest(spec, p, h, method, opts)
+            if cont is None and spec.fiber.extensible and h < design.h_max_mm:
+                # last: from the inextensible equilibrium at this very height (the default
+                # start is the one at REST_START_EPS below rest: far from a height near rest;
+                # h/r 0.2, alpha 179, t 0, 1e-6 kPa, N 3, superelastic, eps 5.5e-5: its
+                # one interior joint sits on the axis at rest, where the continuation fails)
+                start = _solve(ModelSpec(design), p, h, method, None, opts)
+                if start.success:
+                    cont = _solve(spec, p, h, method, start.joints, opts)
+                    if not (cont.success and cont.force_n >= 0.0):
+                        cont = None
             if cont is not None:
                 return replace(cont, nit=cont.nit + res.nit, nfev=cont.nfev + res.nfev)
         return res
@@ -319,6 +329,16 @@ def _from_rest(spec: ModelSpec, p: float, h: float, method: str,
     nit = nfev = 0
     halvings = 0
     warm = replace(opts, eig=False, maxiter=min(opts.maxiter, REST_WARM_MAXITER))
+    if spec.fiber.extensible:
+        # elastic fibers: the relaxed height is an ordinary point and the relaxed shape its
+        # equilibrium at p = 0, the start of the branch (a cold start near rest is the
+        # inextensible shape at REST_START_EPS, stretched: far from it at low pressure; h/r 0.2,
+        # alpha 179, t 0, 1e-6 kPa, N 3, superelastic: the half-stroke solve at eps 5.5e-5
+        # spun to the iteration limit)
+        r = _solve(spec, p, h_max, method, spec.design.relaxed_joints(), warm)
+        nit, nfev = nit + r.nit, nfev + r.nfev
+        if r.success:
+            prev = [(h_max, r.joints)]
     while True:
         last = u >= ut
         hk = h if last else h_max * (1.0 - u * u)

@@ -198,7 +198,8 @@ def test_banded_extended_solve_equals_the_dense_reference(law, pipe, eps):
     a = _quiet_solve(spec, 50, eps=eps, options={"eig": True})
     b = _quiet_solve(spec, 50, eps=eps, options={"eig": True, "linalg": "dense"})
     assert a.success and b.success
-    assert a.nit == b.nit
+    if pipe is None:
+        assert a.nit == b.nit  # the same path (in a pipe the continuation's may differ)
     assert np.max(np.abs(a.joints - b.joints)) < 1e-9 * spec.design.r_mm
     assert a.force_n == pytest.approx(b.force_n, rel=1e-9, abs=1e-9)
     assert a.fiber_stress_mpa == pytest.approx(b.fiber_stress_mpa, rel=1e-9)

@@ -86,3 +86,19 @@ def test_elastic_fibers_at_the_roundoff_floor_of_stiff_links():
     assert rest.stationarity_floor > 1e-6  # the floor decided it
     assert abs(rest.f - relaxed_objective(spec, p)) < 1e-9
     assert r.status == Status.NO_CONTRACTION
+
+
+def test_cold_elastic_solve_near_rest_of_a_degenerate_chain():
+    # h/r 0.2, alpha 179, t 0, 1e-6 kPa, N 3, superelastic (a corner of the LHS box): the one
+    # interior joint sits on the axis at rest; the cold half-stroke solve (eps 5.5e-5) spun
+    # to the iteration limit from the default start and the continuation from rest failed.
+    # From the inextensible equilibrium at the same height it converges with F >= 0
+    from hpam_core import solve
+
+    spec = ModelSpec(_design(0.2, 179.0, 0.0, 3, True), Superelastic())
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        s = sweep(spec, 1e-6, 8)
+        r = solve(spec, 1e-6, eps=0.5 * s.eps_max)
+    assert r.success and r.force_n >= 0.0
+    assert r.stationarity <= max(1e-6, r.stationarity_floor)
