@@ -180,6 +180,21 @@ class MuscleVectorEnv(VectorEnv):
             except Exception:  # noqa: BLE001, S110  the first error is the one raised
                 pass
 
+    def _add_info(self, vector_infos: dict[str, Any], env_info: dict[str, Any],
+                  env_num: int) -> dict[str, Any]:
+        """Gymnasium's ``VectorEnv._add_info``, the same dict: a key already batched gets its
+        value and mask entry written in place (Gymnasium allocates a fresh mask for every key
+        of every env before finding the one it has); a new key, a dict or ``final_obs`` goes to
+        Gymnasium's own."""
+        for key, value in env_info.items():
+            array = vector_infos.get(key)
+            if array is None or key == "final_obs" or isinstance(value, dict):
+                super()._add_info(vector_infos, {key: value}, env_num)
+                continue
+            array[env_num] = value
+            vector_infos["_" + key][env_num] = True
+        return vector_infos
+
     def _reset_env(self, i: int, seed=None, options=None):
         obs, info = self.envs[i].reset(seed=seed, options=options)
         self._elapsed[i] = 0
