@@ -20,6 +20,11 @@ TERMINATION_REASONS = ("nonfinite_state", "mujoco_warning", "lid_speed", "muscle
                        "left_pipe")
 
 
+def _mean(x: NDArray):
+    """x.mean() of a 1-D float array, its arithmetic (add.reduce, then / n) without the wrapper."""
+    return x.sum() / x.size
+
+
 class WormEnv(MuscleEnv):
     r"""A worm of ``n`` h-PAMs in series inside a straight pipe; the goal is to crawl forward.
 
@@ -315,7 +320,7 @@ class WormEnv(MuscleEnv):
         x, vx = self._x, self._vx
         q = self.data.qpos[self._lid_qadr[1:]]
         qd = self.data.qvel[self._lid_dadr[1:]]
-        pos = x - x.mean() if self.exclude_positions else x
+        pos = x - _mean(x) if self.exclude_positions else x
         return np.concatenate([-q / self._h, -qd / self._h, self.bank.pressure_kpa, pos, vx])
 
     def _observe(self) -> None:
@@ -338,11 +343,11 @@ class WormEnv(MuscleEnv):
     def _reset_robot(self, options: dict):
         self.robot.reset(self.reset_noise_m, rng=self.np_random)
         self._observe()
-        self._x_c = float(self._x.mean())
+        self._x_c = float(_mean(self._x))
         return self._obs(), self._worm_info(self._x_c, 0.0, 0.0, 0.0, "")
 
     def _outcome(self, cmd: NDArray, reason: str):
-        x_c = self._x_c if reason == "nonfinite_state" else float(self._x.mean())
+        x_c = self._x_c if reason == "nonfinite_state" else float(_mean(self._x))
         dx = x_c - self._x_c
         self._x_c = x_c
         r_fwd = self.forward_reward_weight * 1000.0 * dx

@@ -795,10 +795,11 @@ class Worm(MuscleRobot):
         sel = (k >= 0) & (adr >= 0)  # a pad's contact in the solve (else its force is 0)
         if m.opt.cone == _PYRAMIDAL and (con.dim[sel] == 3).all():
             # mj_contactForce's normal force of a pyramidal condim-3 contact, vectorised: the
-            # sum of its four pyramid forces in order (mju_decodePyramid), added in contact order
+            # sum of its four pyramid forces in order (mju_decodePyramid), in contact order
             a, f = adr[sel], d.efc_force
-            np.add.at(out, k[sel], ((f[a] + f[a + 1]) + f[a + 2]) + f[a + 3])
-            return out
+            # bincount adds each muscle's weights in order from 0.0: the loop's sums
+            return np.bincount(k[sel], ((f[a] + f[a + 1]) + f[a + 2]) + f[a + 3],
+                               minlength=self.n)
         for i in np.flatnonzero(sel):
             mujoco.mj_contactForce(m, d, int(i), self._cf)
             out[k[i]] += self._cf[0]
