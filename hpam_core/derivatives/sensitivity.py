@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import scipy.linalg as sla
@@ -53,6 +53,7 @@ import scipy.linalg as sla
 from ..infra.blas import single_thread_blas
 from ..model.design import MuscleDesign
 from ..model.energy import constants_tangent, gradient_tangents, objective
+from ..model.spec import MODEL_OPTIONS, ModelSpec
 from ..solver import SolveResult, Status, solve
 from ..solver.banded import BandedLinalg
 from ..solver.extended import link_compliance
@@ -525,6 +526,11 @@ def difference_sensitivities(
         raise ValueError(f"hold must be one of {HOLDS}, got {hold!r}")
     design = design if design is not None else result.design
     opts = dict(DIFFERENCE_OPTIONS, **(options or {}))
+    # the result's own model (fiber law, pipe), its design moved: until issue 25 a result of a
+    # ModelSpec solve was differenced on the inextensible free model unless the caller also
+    # gave the (deprecated) model options, and with them every solve warned
+    model = result.model if isinstance(result.model, ModelSpec) and not any(
+        k in opts for k in MODEL_OPTIONS) else None
     free_h = bool(result.max_contraction)
     eps = None if free_h else result.eps
     h_mm = None if free_h or hold == "eps" else result.h_mm
@@ -533,10 +539,11 @@ def difference_sensitivities(
         d, p = moved(design, result.p_kpa, name, dv)
         if answer is not None:
             return answer(d, p)
+        target = d if model is None else replace(model, design=d)
         if h_mm is not None:
-            r = solve(d, p, h_mm, x0=result.joints, options=opts)
+            r = solve(target, p, h_mm, x0=result.joints, options=opts)
         else:
-            r = solve(d, p, eps=eps, x0=result.joints, options=opts)
+            r = solve(target, p, eps=eps, x0=result.joints, options=opts)
         if not r.success:
             raise ValueError(f"difference solve failed at {name} + {dv:g}: {r.message}")
         return r.eps if free_h else r.force_n

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from hpam_core import preset, solve
+from hpam_core import ModelSpec, preset, solve
 from hpam_core.model.design import MuscleDesign
+from hpam_core.model.fiber import LinearElastic
 from hpam_core.solver.extended import (
     FIBER_STRENGTH_MPA,
     fiber_area_mm2,
@@ -62,7 +63,7 @@ def test_compliant_force_is_the_envelope_derivative():
 def test_force_at_rest_is_finite_with_elastic_fibers_and_warns_above_the_strength():
     d = preset("table1-a60")
     with pytest.warns(UserWarning, match="exceeds the NiTi strength"):
-        r = solve(d, 50, eps=0.0, options=COMPLIANT)
+        r = solve(ModelSpec(d, LinearElastic()), 50, eps=0.0)
     assert r.success, r.message
     assert r.eps == 0.0 and 100.0 < r.force_n < 1000.0
     assert r.fiber_stress_mpa > FIBER_STRENGTH_MPA
@@ -105,7 +106,7 @@ def test_wall_force_is_pressure_times_contact_area(n):
     d = MuscleDesign(r_mm=10, h_max_mm=40, alpha_deg=0, t_mm=0, n_joints=n,
                      fiber_bending=False)
     R, p = 12.0, 50.0
-    r = solve(d, p, options={"pipe_radius_mm": R})
+    r = solve(ModelSpec(d, pipe_radius_mm=R), p)
     assert r.success, r.message
     area = 2 * math.pi * R * _exact_contact_length(d, R)
     assert r.wall_force_n == pytest.approx(p / 1000 * area, rel=2e-3)
@@ -117,9 +118,9 @@ def test_wall_force_is_pressure_times_contact_area(n):
 def test_narrow_pipe_shrinks_the_stroke_and_a_wide_one_changes_nothing():
     d = preset("table1-a60")
     free = solve(d, 50)
-    wide = solve(d, 50, options={"pipe_radius_mm": free.r_max_mm + 1.0})
+    wide = solve(ModelSpec(d, pipe_radius_mm=free.r_max_mm + 1.0), 50)
     assert wide.eps == pytest.approx(free.eps, abs=1e-9) and wide.wall_force_n == 0.0
-    narrow = solve(d, 50, options={"pipe_radius_mm": d.r_mm + 2.0})
+    narrow = solve(ModelSpec(d, pipe_radius_mm=d.r_mm + 2.0), 50)
     assert narrow.success, narrow.message
     assert narrow.eps < free.eps and narrow.wall_force_n > 0.0
     assert narrow.r_max_mm <= d.r_mm + 2.0 + 1e-9
@@ -127,9 +128,9 @@ def test_narrow_pipe_shrinks_the_stroke_and_a_wide_one_changes_nothing():
 
 def test_fixed_height_in_a_pipe_satisfies_the_envelope_theorem():
     d = preset("table1-a60")
-    o = {"pipe_radius_mm": 27.0}
+    spec = ModelSpec(d, pipe_radius_mm=27.0)
     h, dh = 44.0, 1e-4
-    rp, rc, rm = (solve(d, 50, h_mm=x, options=o) for x in (h + dh, h, h - dh))
+    rp, rc, rm = (solve(spec, 50, h_mm=x) for x in (h + dh, h, h - dh))
     assert rc.success and rc.wall_force_n > 0
     fd = -(rp.f - rm.f) / (2 * dh)
     assert abs(fd - rc.force_n) < 1e-5 * abs(rc.force_n)
@@ -158,11 +159,11 @@ def test_a_table_built_in_a_pipe_holds_the_wall_force_and_its_radius(tmp_path):
         t = ForceTable.build(d, n_p=4, n_eps=6, executor=ex, options={"pipe_radius_mm": R})
     assert t.pipe_radius_mm == R and not t.fiber_compliance
     p = float(t.p_nodes_kpa[-1])
-    direct = solve(d, p, options={"pipe_radius_mm": R})
+    direct = solve(ModelSpec(d, pipe_radius_mm=R), p)
     assert t.eps_max(p) == pytest.approx(direct.eps, rel=1e-9)
     # at a node the table returns the solved wall force
     eps = float(t.u_nodes[2] ** 2 * t.eps_max(p))
-    node = solve(d, p, eps=eps, options={"pipe_radius_mm": R})
+    node = solve(ModelSpec(d, pipe_radius_mm=R), p, eps=eps)
     assert float(t.wall_force_n(eps, p)) == pytest.approx(node.wall_force_n, rel=1e-6)
     assert float(t.wall_force_n(0.5 * eps, 0.0)) == 0.0
     back = ForceTable.load(t.save(tmp_path / "pipe.npz"))
@@ -179,7 +180,7 @@ def test_sensitivities_refuse_the_confined_model():
     from hpam_core import sensitivities
 
     d = preset("table1-a60")
-    r = solve(d, 50, options={"pipe_radius_mm": d.r_mm + 2.0})
+    r = solve(ModelSpec(d, pipe_radius_mm=d.r_mm + 2.0), 50)
     with pytest.raises(ValueError, match="unconfined"):
         sensitivities(r)
 

@@ -1,7 +1,9 @@
 """Exact design sensitivities (implicit function theorem on the KKT system, issue 13)."""
 
+import contextlib
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -295,21 +297,31 @@ def test_batched_gradient_tangents_match_one_at_a_time(d):
         np.testing.assert_allclose(batch[i], one, rtol=1e-12, atol=1e-14 * np.max(np.abs(one)))
 
 
-COMPLIANT = dict(DIFFERENCE_OPTIONS, fiber_compliance=True)
 
 
 @pytest.mark.parametrize("eps", [0.0, pytest.param(0.1, marks=pytest.mark.slow), None],
                          ids=["rest", "fixed", "free"])
 def test_compliant_fiber_sensitivities_match_richardson_differences(eps):
-    """Elastic fibers (options fiber_compliance): the link rows c - D lam = 0 with
+    """Elastic fibers (ModelSpec with LinearElastic): the link rows c - D lam = 0 with
     D = L / (N_f E A) add -D to the KKT matrix and -(dD/dtheta) lam to the right-hand side; at
     the relaxed height (eps = 0, the paper's 184 N point) as elsewhere, every derivative agrees
-    with Richardson-extrapolated central differences of the compliant solver to 1e-6."""
+    with Richardson-extrapolated central differences of the compliant solver to 1e-6. The
+    differences solve the result's own model: on main they solved the inextensible one unless
+    the deprecated option fiber_compliance was given again (and then warned at every solve)."""
+    from hpam_core import ModelSpec
+    from hpam_core.model.fiber import LinearElastic
+
     d = preset("table1-a60").with_(n_joints=16)
-    res = solve(d, 50.0, eps=eps, options=COMPLIANT)
+    with pytest.warns(UserWarning, match="exceeds the NiTi strength") if eps == 0.0 else \
+            contextlib.nullcontext():  # 50 kPa at rest: the fibers above their strength
+        res = solve(ModelSpec(d, LinearElastic()), 50.0, eps=eps, options=DIFFERENCE_OPTIONS)
     assert res.success and res.fiber_compliance
     exact = sensitivities(res)
-    fd = difference_sensitivities(res, options={"fiber_compliance": True}, expected=exact)
+    with warnings.catch_warnings():
+        # the differences around the rest point are over the strength too (as the solve)
+        warnings.filterwarnings("ignore", "fiber stress .* exceeds", UserWarning)
+        warnings.simplefilter("error", DeprecationWarning)  # no deprecated option anywhere
+        fd = difference_sensitivities(res, expected=exact)
     value = res.eps if eps is None else res.force_n
     for name in PARAMETERS:
         zero, err = agreement(exact[name], fd[name], value, parameter_scale(d, 50.0, name))
