@@ -155,7 +155,7 @@ def engine_table(sizes: list[int], engines: list[str], repeat: int, workers: int
                 assert m.equals(ref), (n, eng)  # every engine, the same map
                 print(f"  {n} designs, {eng}: {dt:.2f} s ({used[eng]}; load {load()})",
                       flush=True)
-            if len(t_pair) == 2 and len(pair) == 2:
+            if "auto" in t_pair and "serial" in t_pair:
                 pairs.append(t_pair["serial"] / t_pair["auto"])
         rate = {e: n / statistics.median(t) for e, t in times.items()}
         rows.append([n] + [rate.get(e, float("nan")) for e in TABLE_ENGINES]
