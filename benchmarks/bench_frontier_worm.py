@@ -4,11 +4,16 @@ valve model (issue 11, "Run time against error, per scene"; ``--model v2``, the 
 ``--model v2``: Worm-v2's own config (its table, gas line, masses, contact settings) over dt
 1e-4 .. 2e-3 s x 4 valve models (its gas line, lags of 50 and 5 ms, an ideal valve) x 2 gaits
 (the hand-made wave and a CEM-tuned one, :data:`CEM_GAIT`) x 2 friction cones x 2 constraint
-time constants, each row against the same configuration at dt 2.5e-5 s (the speed error
-relative to max(|v_ref|, 10 mm/s)); integrators (implicitfast, RK4) on the default contact;
-then the guard's tally (accepted rows within 2 % and beyond 5 %) and the margins a search over
-the grid would choose (the calibration of ``stability.CALIBRATED_SAFETY``). About 20 CPU
-minutes (4 s rows), ~25 wall minutes at a load of 10-20 on 2 cores; ``--quick``: 2 s, two valves,
+time constants (Worm-v2's 2e-3 s and 1e-3 s) x the muscles' integration (``euler``: explicit;
+``istiff``: the plugin's implicit stiffness under implicitfast; ``idisc``: the same under
+MuJoCo's discrete integrator, Worm-v2's default; the implicit stiffness needs the gas model),
+each row against the same configuration at dt 2.5e-5 s (the speed error relative to
+max(|v_ref|, 10 mm/s); ``idisc`` rows against the ``istiff`` reference: the integrator moves the
+converged run by 0.1 %); explicit implicitfast and RK4 on the default contact; then the guard's
+tally (accepted rows within 2 % and beyond 5 %) and the margins a search over the grid would
+choose (the calibration of ``stability.CALIBRATED_SAFETY``, ``CALIBRATED_SAFETY_IMPLICIT`` and
+``CALIBRATED_SAFETY_DISCRETE``). About 35 CPU minutes (4 s rows), ~40 wall minutes at a load of
+10-12 on 2 cores (``benchmarks/results/frontier/worm_v2.txt``); ``--quick``: 2 s, two valves,
 one contact setting.
 
 ``--model v0`` (below): the v0/v1 study.

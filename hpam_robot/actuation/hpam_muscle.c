@@ -28,13 +28,15 @@
  *     stiffness along its tendon (the curve's slope at (L, p) plus the trapped gas's spring,
  *     dp/dL at fixed gas mass), set each step through act_dot so that the next activation (the
  *     one MuJoCo's implicit integrators read, actearly) is D. The plugin adds -D v to the force
- *     (v the tendon velocity at the start of the step) and MuJoCo's implicit/implicitfast
- *     integrator, through mjd_actuator_vel (gain_vel * next act = -D), solves the damping at
- *     the end-of-step velocity: the force becomes F(L, p) - D v_next = the linearised
- *     F(L + alpha dt v_next, ...), the linearly implicit Euler step of the muscle's stiffness
- *     (alpha 1: backward Euler; alpha >= 1/2: unconditionally stable for a linear spring). D
- *     vanishes with dt, so the converged result is unchanged. Under any other integrator (whose
- *     step ignores velocity derivatives) D is 0: explicit, as without the attribute.
+ *     (v the tendon velocity at the start of the step) and MuJoCo's implicit, implicitfast or
+ *     discrete integrator, through mjd_actuator_vel (gain_vel * next act = -D), solves the
+ *     damping at the end-of-step velocity (the discrete one also in its constraint solve;
+ *     implicitfast solves the constraints without it): the force becomes F(L, p) - D v_next,
+ *     the linearised F(L + alpha dt v_next, ...), the linearly implicit Euler step of the
+ *     muscle's stiffness (alpha 1: backward Euler; alpha >= 1/2: unconditionally stable for a
+ *     linear spring). D vanishes with dt, so the converged result is unchanged. Under any
+ *     other integrator (whose step ignores velocity derivatives) D is 0: explicit, as without
+ *     the attribute.
  *
  * Config attributes of an instance:
  *   curves     name of the <custom><numeric> field that holds the resampled curves (below)
