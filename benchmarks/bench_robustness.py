@@ -60,9 +60,32 @@ passing: superelastic h/r 13.8, alpha 169, t 8.7, 5.2 kPa, N 109: 91 s CPU. Per 
 / max s CPU): 3-9: 0.05 / 0.12; 10-29: 0.11 / 3.2; 30-99: 0.51 / 5.8; 100-299: 46 / 120;
 300-500: 6.9 / 12.3. Table 1 a60 at 50 kPa, N = 500: max_contraction 0.09 s CPU inextensible,
 3.4 s linear, 3.1 s superelastic (the extended solver is dense).
+After the banded extended solver, its round-off floor, the walk from the relaxed shape and the
+jump check of the walk (issue 24, second session; load 7-15 on 2 cores throughout):
+seed 0's four: h/r 0.65 N 48, h/r 22.3 N 22 (no contraction, as inextensible) and h/r 17.6
+N 243 (eps_max 3.92e-4, 33 s CPU) pass; h/r 3.0, alpha 28, t 9.9, 0.0027 kPa, N 272, linear
+still takes over 120 s CPU. ``--n-lhs 100 --seed 1 --cpu-limit 60`` (445 s CPU, 3061 s wall;
+before the N = 3 corner fix, which touches only cold solves that failed): 4 failures of 100 (1
+refused, 39 without measurable contraction), all superelastic timeouts at low pressure and large
+N: h/r 4.29, alpha 19.4, t 2.08, 2.7e-4 kPa, N 458; h/r 1.45, alpha 40.5, t 0.56, 4.4e-3 kPa,
+N 405; h/r 24.7, alpha 58.1, t 9.38, 1.76 kPa, N 490; h/r 12.4, alpha 128, t 4.62, 0.27 kPa,
+N 269 (100-iteration extended solves: from the relaxed shape at eps 0 and in the walk);
+inextensible 0 of 33, linear 0 of 34. Per N bin (median / max s CPU): 3-9: 0.07 / 2.6; 10-29:
+0.15 / 4.7; 30-99: 0.90 / 41; 100-299: 2.1 / 60 (1 failure); 300-500: 4.7 / 60 (3). Slowest
+passing: superelastic h/r 4.92, alpha 92, t 1.87, 0.0175 kPa, N 99: 41 s; inextensible h/r
+3.94, alpha 42, t 7.1, 0.24 kPa, N 215: 19 s. ``--cases corners --max-n 3`` (96 corners of
+the box at N = 3): 2 failures before the N = 3 fix (h/r 0.2, alpha 179, t 0, 1e-6 kPa,
+superelastic, bending on/off: the half-stroke solve), both pass after it (12-16 s CPU); 24
+refused, 39 without contraction (at 1e4 kPa the extensible N = 3 chains give F(0) <= 0: the
+fibers stretch more than the bulge contracts, reported as NO_CONTRACTION, whose message speaks
+of too low a pressure). ``--n500``: Table 1 a60, 50 kPa, N = 500, CPU s (load 12):
+max_contraction inextensible 0.140, linear 0.067 (dense reference 3.98), superelastic 0.061
+(3.84), the same eps_max; 8-point sweeps 0.16 / 0.19 / 0.17.
 
     python benchmarks/bench_robustness.py [--quick] [--points 8] [--seed 0]
     python benchmarks/bench_robustness.py --cases lhs --n-lhs 24 --seed 0 --cpu-limit 120
+    python benchmarks/bench_robustness.py --cases corners --n-corners 12 --cpu-limit 60
+    python benchmarks/bench_robustness.py --n500
     python benchmarks/bench_robustness.py --cases slow --save after.json --compare before.json
 
 ``--cases``: ``grid`` (the above, default), ``slow`` (the slowest cases of the full grid: its

@@ -12,6 +12,11 @@ Sections
             from discretisation error).
   speed     max-contraction solve of Table 1 alpha = 60 at N = 30, newton vs slsqp in the same run
             (medians), over several pressures (how often the baseline fails), and 64-height sweeps.
+            Measured (issue 24, load 9-15 on 2 cores: the times are ~10x an idle machine's, the
+            ratios hold): newton solve 45.7 ms, max_contraction with its branch check 92.3 ms,
+            SLSQP (FD jac) 16514 ms: 362x and 179x; |eps - ref| 6.5e-12. The check is a second
+            Newton solve (the half-stroke height); both are dominated by the energy's
+            Hessian evaluations (numpy on 29 links): the 1 ms aim is not met.
 """
 
 from __future__ import annotations
