@@ -585,30 +585,38 @@ static void hpam_compute(const mjModel* m, mjData* d, int instance, int capabili
   }
 }
 
+/* the volume table's cell at tendon length L (m) and pressure p (kPa), and the offsets fx, fy in
+   it; NaN or out-of-range coordinates are held at the table's edge (never index outside it) */
+static const mjtNum* hpam_vol_cell(const mjtNum* g, double L, double p, double* fx,
+                                   double* fy) {
+  const int n_e = (int)g[HPAM_GAS_N_E];
+  const double x_hi = g[HPAM_GAS_X_HI], y_hi = g[HPAM_GAS_Y_HI];
+  double x = L * g[HPAM_GAS_A1] + g[HPAM_GAS_A0];
+  if (!(x >= 0.0)) x = 0.0;
+  if (x > x_hi) x = x_hi;
+  double y = p * g[HPAM_GAS_INV_DP];
+  if (!(y >= 0.0)) y = 0.0;
+  if (y > y_hi) y = y_hi;
+  int ix = (int)x, iy = (int)y;
+  *fx = x - (double)ix;
+  *fy = y - (double)iy;
+  return g + HPAM_GAS_HEADER + 4 * ((size_t)iy * (size_t)(n_e + 1) + (size_t)ix);
+}
+
 /* dp/dt (kPa/s) of the gas model: ChamberModel.pressure_rate_kpa_s, operation for operation;
    dpdl (if not NULL): d(dp/dt)/dLdot = dp/dL at fixed gas mass (kPa/m), the gas spring */
 static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, double Ldot,
                             double* dpdl) {
-  const int n_e = (int)g[HPAM_GAS_N_E];
   const double a0 = g[HPAM_GAS_A0], a1 = g[HPAM_GAS_A1], x_hi = g[HPAM_GAS_X_HI];
-  const double inv_dp = g[HPAM_GAS_INV_DP], y_hi = g[HPAM_GAS_Y_HI];
   const double n = g[HPAM_GAS_N], rt = g[HPAM_GAS_RT], k_flow = g[HPAM_GAS_K_FLOW];
   const double b = g[HPAM_GAS_B], inv_1mb = g[HPAM_GAS_INV_1MB];
   const double g_lin = g[HPAM_GAS_G_LIN], p_atm = g[HPAM_GAS_P_ATM];
   const double p_supply = g[HPAM_GAS_SUPPLY], v_tube = g[HPAM_GAS_V_TUBE];
   const double dvdp_scale = g[HPAM_GAS_DVDP_SCALE], r_lin = g[HPAM_GAS_R_LIN];
-  const mjtNum* cells = g + HPAM_GAS_HEADER;
   double xr = L * a1 + a0;
   int moving = (xr >= 0.0) && (xr <= x_hi);
-  double x = xr > 0.0 ? xr : 0.0; /* NaN -> 0: never index outside the table */
-  if (!(x >= 0.0)) x = 0.0;
-  if (x > x_hi) x = x_hi;
-  double y = p * inv_dp;
-  y = y > 0.0 ? y : 0.0;
-  if (y > y_hi) y = y_hi;
-  int ix = (int)x, iy = (int)y;
-  double fx = x - (double)ix, fy = y - (double)iy;
-  const mjtNum* c = cells + 4 * ((size_t)iy * (size_t)(n_e + 1) + (size_t)ix);
+  double fx, fy;
+  const mjtNum* c = hpam_vol_cell(g, L, p, &fx, &fy);
   double v = c[0] + fx * c[1];
   v = v + fy * c[2];
   v = v + (fx * fy) * c[3];
@@ -648,18 +656,8 @@ static double hpam_gas_rate(const mjtNum* g, double p, double u, double L, doubl
 /* gas mass (kg) of a chamber (muscle + tube) at pressure p (kPa) and tendon length L (m): the
    ideal gas P V / (R_s T) at the volume the rate uses (ChamberModel.air_mass_kg) */
 static double hpam_air_mass(const mjtNum* g, double p, double L) {
-  const int n_e = (int)g[HPAM_GAS_N_E];
-  const double x_hi = g[HPAM_GAS_X_HI], y_hi = g[HPAM_GAS_Y_HI];
-  const mjtNum* cells = g + HPAM_GAS_HEADER;
-  double x = L * g[HPAM_GAS_A1] + g[HPAM_GAS_A0];
-  if (!(x >= 0.0)) x = 0.0; /* NaN -> 0: never index outside the table */
-  if (x > x_hi) x = x_hi;
-  double y = p * g[HPAM_GAS_INV_DP];
-  if (!(y >= 0.0)) y = 0.0;
-  if (y > y_hi) y = y_hi;
-  int ix = (int)x, iy = (int)y;
-  double fx = x - (double)ix, fy = y - (double)iy;
-  const mjtNum* c = cells + 4 * ((size_t)iy * (size_t)(n_e + 1) + (size_t)ix);
+  double fx, fy;
+  const mjtNum* c = hpam_vol_cell(g, L, p, &fx, &fy);
   double v = c[0] + fx * c[1];
   v = v + fy * c[2];
   v = v + (fx * fy) * c[3];
